@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.20)
+project(float_toolchain VERSION 0.1.0 LANGUAGES CXX)
+
+# FLOAT Drone toolchain. Layout (see README): runtime/ (online, no Ceres), ident/ (offline
+# identification, Ceres), sim/ (physical truth and simulator), cli/ (executables), tests/.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Executables land in <build dir>/bin (build/bin for the README build).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(FLOAT_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FLOAT_TESTS "build the test suite" ON)
+option(FLOAT_BENCH "build the benchmark programs" ON)
+
+# -Wno-restrict: GCC 12 reports false positives inside std::string (GCC bug 105329).
+add_compile_options(-Wall -Wextra -Wpedantic -Werror -Wno-restrict)
+if(FLOAT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+add_compile_definitions(FLOAT_VERSION="${PROJECT_VERSION}")
+# Eigen's headers trigger warnings that are not ours.
+function(float_system_includes target)
+  get_target_property(_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(${target} SYSTEM PRIVATE ${_inc})
+endfunction()
+
+add_subdirectory(runtime)
+add_subdirectory(sim)
+add_subdirectory(ident)
+add_subdirectory(cli)
+if(FLOAT_BENCH)
+  add_subdirectory(bench)
+endif()
+if(FLOAT_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,95 @@
+// float-ident steady / simulate-bench.
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "ident/io/bench_log.h"
+#include "ident/steady.h"
+#include "runtime/io/atomic_file.h"
+#include "sim/bench/bench_simulator.h"
+
+namespace flt::cli {
+
+static void AddSteadyCommand(CLI::App& app, int* status) {
+  auto* cmd = app.add_subcommand("steady", "Extract steady-state samples from a raw bench time series");
+  cmd->footer(
+      "Segments the log by commanded setpoint, drops the first --settle seconds of each, averages\n"
+      "the rest per measured channel (with <channel>_sd and samples), and rejects segments that\n"
+      "are too short or never settle. The output is a bench log that 'fit' reads.");
+  struct Args {
+    std::string in, out = "steady.csv";
+    SteadyOptions opt;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("raw", a->in, "raw time series (canonical columns plus t in s)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("-o,--output", a->out, "steady log to write")->capture_default_str();
+  cmd->add_option("--settle", a->opt.settle_s, "settling time dropped at the start of each setpoint, s")->capture_default_str();
+  cmd->add_option("--window", a->opt.window_s, "average only the last this many seconds (0: all after settling)")->capture_default_str();
+  cmd->add_option("--min-samples", a->opt.min_samples, "fewest samples a kept setpoint averages")->capture_default_str();
+  cmd->add_option("--drift-sigma", a->opt.drift_sigma, "settledness limit, in standard errors")->capture_default_str();
+  cmd->callback([a, status]() {
+    CsvTable raw, steady;
+    std::string err;
+    if (!ReadBenchLog(a->in, &raw, &err)) {
+      *status = Fail("steady", err);
+      return;
+    }
+    SteadyReport rep;
+    if (!ExtractSteady(raw, a->opt, &steady, &rep, &err)) {
+      *status = Fail("steady", err);
+      return;
+    }
+    std::printf("%s: %zu rows, %d setpoints: %d kept, %zu dropped\n", a->in.c_str(), raw.rows(), rep.segments, rep.kept,
+                rep.dropped.size());
+    for (const auto& d : rep.dropped) std::printf("  dropped setpoint at line %d: %s\n", d.first_line, d.reason.c_str());
+    if (!WriteFileAtomically(a->out, FormatCsv(steady, {"steady samples from " + a->in}), &err)) {
+      *status = Fail("steady", err);
+      return;
+    }
+    std::printf("wrote %s\n", a->out.c_str());
+    *status = 0;
+  });
+}
+FLT_REGISTER_COMMAND(AddSteadyCommand);
+
+static void AddSimulateBenchCommand(CLI::App& app, int* status) {
+  auto* cmd = app.add_subcommand("simulate-bench", "Write a bench log from the documented physical truth (sim/aero)");
+  cmd->footer(
+      "The truth: rotor thrust quadratic in throttle with coaxial loss, surface lift peaking at 40 deg\n"
+      "in the local downwash, thrust loss growing with deflection, rotor and surface yaw torque\n"
+      "(see sim/aero/float_aero.h). Vertical rig rows carry Fz and Tz, lateral rig rows carry Fx\n"
+      "with the upper deflection reversed in pairs. --raw writes the sensor time series instead.");
+  struct Args {
+    std::string out = "bench.csv";
+    BenchOptions opt;
+    bool raw = false;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("-o,--output", a->out, "log to write")->capture_default_str();
+  cmd->add_option("--seed", a->opt.seed, "random seed")->capture_default_str();
+  cmd->add_option("--vertical", a->opt.vertical_samples, "vertical-rig setpoints")->capture_default_str();
+  cmd->add_option("--lateral", a->opt.lateral_settings, "lateral-rig lower settings (7 rows each)")->capture_default_str();
+  cmd->add_option("--force-noise", a->opt.force_noise_n, "steady force noise, N (1 sigma)")->capture_default_str();
+  cmd->add_option("--torque-noise", a->opt.torque_noise_nm, "steady torque noise, N*m (1 sigma)")->capture_default_str();
+  cmd->add_flag("--raw", a->raw, "write the raw time series (for 'steady')");
+  cmd->add_option("--rate", a->opt.rate_hz, "raw: sample rate, Hz")->capture_default_str();
+  cmd->add_option("--record", a->opt.record_s, "raw: recording time per setpoint, s")->capture_default_str();
+  cmd->add_option("--unsettled-every", a->opt.unsettled_every, "raw: every k-th setpoint never settles (0: none)")->capture_default_str();
+  cmd->callback([a, status]() {
+    FloatAero aero;
+    CsvTable t = a->raw ? SimulateRawBench(aero, a->opt) : SimulateSteadyBench(aero, a->opt);
+    std::string err;
+    const std::string what = a->raw ? "raw" : "steady";
+    if (!WriteFileAtomically(a->out, FormatCsv(t, {"FLOAT bench log, simulated (" + what + ") by float-ident simulate-bench, seed " +
+                                                       std::to_string(a->opt.seed),
+                                                   "units: eta fraction, deflections deg, F N, T N*m, t s, vbat V, temp degC"}),
+                             &err)) {
+      *status = Fail("simulate-bench", err);
+      return;
+    }
+    std::printf("wrote %s (%zu rows)\n", a->out.c_str(), t.rows());
+    *status = 0;
+  });
+}
+FLT_REGISTER_COMMAND(AddSimulateBenchCommand);
+
+}  // namespace flt::cli

@@ -1,0 +1,17 @@
+# One GoogleTest executable per tests/<concern>_test.cc, registered with CTest.
+# Tests that read ../shared/realdata use FLOAT_SHARED_DIR and skip (GTEST_SKIP, with the
+# reason) where the folder is absent.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+get_filename_component(FLOAT_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
+file(GLOB FLOAT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+foreach(src ${FLOAT_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} test_util.cc)
+  target_link_libraries(${name} PRIVATE float_ident float_sim float_runtime CLI11::CLI11 GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    FLOAT_SHARED_DIR="${FLOAT_SHARED_DIR}"
+    FLOAT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FLOAT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()

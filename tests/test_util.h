@@ -1,0 +1,44 @@
+#pragma once
+// Helpers shared by the tests: allocation counting (to prove the real-time path never
+// allocates), temporary folders, running the CLI tools, and the location of ../shared.
+#include <cstddef>
+#include <string>
+
+namespace flt::test {
+
+// Counts calls of the global operator new while armed (this file replaces operator new for
+// every test executable). Use: AllocationGuard g; ...code...; EXPECT_EQ(g.count(), 0u);
+class AllocationGuard {
+ public:
+  AllocationGuard();
+  ~AllocationGuard();
+  size_t count() const;
+};
+
+// A fresh folder under the system temp dir, removed when the object goes away.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+struct RunResult {
+  int status = -1;
+  std::string out;  // stdout and stderr together
+};
+// Runs build/bin/<tool> with a shell-quoted argument string.
+RunResult RunTool(const std::string& tool, const std::string& args);
+
+bool FileExists(const std::string& path);
+std::string ReadFile(const std::string& path);
+void WriteFile(const std::string& path, const std::string& content);
+
+// ../shared beside the checkout, or "" when it is absent (tests then GTEST_SKIP with why).
+std::string SharedDir();
+
+}  // namespace flt::test
