@@ -4,6 +4,7 @@
 #include <cmath>
 #include <ctime>
 
+#include "ident/fit/linear_baseline.h"
 #include "ident/io/bench_log.h"
 
 namespace flt {
@@ -159,6 +160,14 @@ bool Identify(const CsvTable& log, const std::string& data_sha256, const Identif
     for (const auto& e : fit.excluded) out->notes.push_back(d.name + ": excluded " + e);
     model.components[d.name] = fit.info;
     out->fits[d.name] = std::move(fit);
+  }
+  {  // Coefficients of the lca baseline allocator, from the same data (ident/fit/linear_baseline.h).
+    std::string why;
+    nlohmann::json linear;
+    if (FitLinearBaseline(todo, &linear, &why))
+      model.extra[kLinearBaselineKey] = linear;
+    else
+      out->notes.push_back("linear baseline (lca allocator) not fitted: " + why);
   }
   model.provenance = {{"data_file", log.source},
                       {"data_sha256", data_sha256},

@@ -71,15 +71,29 @@ struct Reader {
 
 }  // namespace
 
+namespace {
+bool ParseModelDocument(json& doc, const std::string& source, ModelFile* out, std::string* error);
+}
+
 bool ParseModelFile(std::string_view text, const std::string& source, ModelFile* out, std::string* error) {
   *out = ModelFile{};
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     *error = source + ": not valid JSON: " + e.what();
     return false;
   }
+  try {
+    return ParseModelDocument(doc, source, out, error);
+  } catch (const json::exception& e) {  // a value of an unexpected type deep inside
+    *error = source + ": malformed model file: " + e.what();
+    return false;
+  }
+}
+
+namespace {
+bool ParseModelDocument(json& doc, const std::string& source, ModelFile* out, std::string* error) {
   Reader rd{source, error};
   if (!doc.is_object()) return rd.Fail("top level", "must be an object");
   if (!doc.contains("format") || doc["format"] != kModelFormat)
@@ -178,6 +192,8 @@ bool ParseModelFile(std::string_view text, const std::string& source, ModelFile*
     if (std::find(top.begin(), top.end(), k) == top.end()) out->extra[k] = v;
   return true;
 }
+
+}  // namespace
 
 bool LoadModelFile(const std::string& path, ModelFile* out, std::string* error) {
   std::string text;
