@@ -133,7 +133,9 @@ bool Identify(const CsvTable& log, const std::string& data_sha256, const Identif
       if (sp.n_checks > 0)
         out->notes.push_back("oddness check of the split: lower-force estimates of one lower setting differ by " +
                              Fmt(sp.odd_rms) + " N rms (max " + Fmt(sp.odd_max) + " N) over " +
-                             std::to_string(sp.n_checks) + " estimates; sensor noise alone gives about the noise of one sample");
+                             std::to_string(sp.n_checks) +
+                             " estimates (if the upper force is odd in theta1 this is sensor noise only; a larger spread"
+                             " means the split assigns an even part of the upper force to the lower surface)");
       for (size_t i = 0; i < sp.unpaired_rows.size() && i < 10; ++i)
         out->notes.push_back("unpaired lateral row at line " + std::to_string(log.line_of_row[sp.unpaired_rows[i]]));
       out->split = sp;

@@ -43,7 +43,10 @@ namespace {
 
 double Column(const Monomial& m, const Eigen::MatrixXd& x, const std::vector<double>& scale, int r) {
   double v = 1.0;
-  for (int i = 0; i < m.num_factors; ++i) v *= std::pow(x(r, m.var[i]) / scale[m.var[i]], m.pow[i]);
+  for (int i = 0; i < m.num_factors; ++i) {
+    const double xi = x(r, m.var[i]) / scale[m.var[i]];
+    for (int e = 0; e < m.pow[i]; ++e) v *= xi;
+  }
   return v;
 }
 
@@ -94,7 +97,10 @@ bool FitComponent(const ComponentData& data, const std::vector<std::string>& var
     for (int r = 0; r < n; ++r) X(r, k) = Column(basis[k], data.x, scale, r);
   Eigen::VectorXd y = data.y;
 
-  std::vector<int> active = IndependentColumns(X);
+  // X = Q R: the columns of R have the inner products of the columns of X, so independence
+  // is decided on the small (p+1) x (p+1) factor instead of the n-row design.
+  const ReducedSystem plain_sys = Reduce(X, y);
+  std::vector<int> active = IndependentColumns(plain_sys.R.leftCols(basis.size()));
   for (size_t k = 0, a = 0; k < basis.size(); ++k) {
     if (a < active.size() && active[a] == static_cast<int>(k)) {
       ++a;
@@ -113,7 +119,7 @@ bool FitComponent(const ComponentData& data, const std::vector<std::string>& var
   double huber_delta = 0;
   if (settings.robust) {
     LsqResult ols;
-    if (!SolveSubset(Reduce(X, y), active, false, &ols, error)) return false;
+    if (!SolveSubset(plain_sys, active, false, &ols, error)) return false;
     Eigen::VectorXd res = y;
     for (size_t k = 0; k < active.size(); ++k) res -= X.col(active[k]) * ols.coef[k];
     std::vector<double> a(n);
@@ -132,9 +138,8 @@ bool FitComponent(const ComponentData& data, const std::vector<std::string>& var
       }
     }
   }
-  const Eigen::MatrixXd Xw = wsqrt.asDiagonal() * X;
   const Eigen::VectorXd yw = wsqrt.asDiagonal() * y;
-  const ReducedSystem sys = Reduce(Xw, yw);
+  const ReducedSystem sys = settings.robust ? Reduce(wsqrt.asDiagonal() * X, yw) : plain_sys;
   const double ybar_w = yw.sum() / n;  // weighted rows: TSS of the weighted response
   const double tss = (yw.array() - ybar_w).square().sum();
   auto r2_of = [&](double rss) { return tss > 0 ? 1.0 - rss / tss : 0.0; };
