@@ -1,0 +1,137 @@
+#include "ident/sensors/netft_rdt.h"
+
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "ident/sensors/io_fd.h"
+#include "ident/sensors/wire.h"
+
+namespace flt {
+
+void EncodeRdtRequest(uint16_t command, uint32_t sample_count, uint8_t out[kRdtRequestSize]) {
+  wire::PutBe16(out, kRdtHeader);
+  wire::PutBe16(out + 2, command);
+  wire::PutBe32(out + 4, sample_count);
+}
+
+bool DecodeRdtRequest(const uint8_t* data, size_t n, uint16_t* command, uint32_t* sample_count) {
+  if (n != kRdtRequestSize || wire::GetBe16(data) != kRdtHeader) return false;
+  *command = wire::GetBe16(data + 2);
+  *sample_count = wire::GetBe32(data + 4);
+  return true;
+}
+
+void EncodeRdtRecord(const RdtRecord& r, uint8_t out[kRdtRecordSize]) {
+  wire::PutBe32(out, r.rdt_sequence);
+  wire::PutBe32(out + 4, r.ft_sequence);
+  wire::PutBe32(out + 8, r.status);
+  for (int i = 0; i < 6; ++i) wire::PutBe32(out + 12 + 4 * i, static_cast<uint32_t>(r.counts[i]));
+}
+
+int RdtRecordCount(size_t n) {
+  if (n == 0 || n % kRdtRecordSize != 0) return -1;
+  return static_cast<int>(n / kRdtRecordSize);
+}
+
+RdtRecord DecodeRdtRecord(const uint8_t* d, int i) {
+  const uint8_t* p = d + static_cast<size_t>(i) * kRdtRecordSize;
+  RdtRecord r;
+  r.rdt_sequence = wire::GetBe32(p);
+  r.ft_sequence = wire::GetBe32(p + 4);
+  r.status = wire::GetBe32(p + 8);
+  for (int k = 0; k < 6; ++k) r.counts[k] = static_cast<int32_t>(wire::GetBe32(p + 12 + 4 * k));
+  return r;
+}
+
+NetFtSensor::NetFtSensor(NetFtOptions opt) : opt_(std::move(opt)) {}
+NetFtSensor::~NetFtSensor() {
+  Stop();
+  if (fd_ >= 0) ::close(fd_);
+}
+
+std::string NetFtSensor::Describe() const {
+  return "ATI Net F/T RDT at " + opt_.host + ":" + std::to_string(opt_.port) + " (" +
+         std::to_string(opt_.counts_per_force) + " counts/N, " + std::to_string(opt_.counts_per_torque) + " counts/N*m)";
+}
+
+bool NetFtSensor::Send(uint16_t cmd, std::string* error) {
+  uint8_t req[kRdtRequestSize];
+  EncodeRdtRequest(cmd, 0, req);
+  if (::send(fd_, req, sizeof req, 0) != static_cast<ssize_t>(sizeof req)) {
+    if (error) *error = "Net F/T " + opt_.host + ": cannot send RDT request: " + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
+bool NetFtSensor::Start(std::string* error) {
+  if (opt_.counts_per_force <= 0 || opt_.counts_per_torque <= 0) {
+    *error = "Net F/T: counts per force/torque must be positive";
+    return false;
+  }
+  if (fd_ < 0) {
+    fd_ = OpenUdpClient(opt_.host, opt_.port, error);
+    if (fd_ < 0) return false;
+  }
+  // The sequence tracker is kept: packets missed while the link was down count as lost (a
+  // device that renumbers on restart shows up as a resync).
+  pending_ = next_ = 0;
+  return Send(opt_.buffered ? kRdtStartBuffered : kRdtStartRealtime, error);
+}
+
+bool NetFtSensor::Bias(std::string* error) {
+  if (fd_ < 0) {
+    *error = "Net F/T: not started";
+    return false;
+  }
+  return Send(kRdtBias, error);
+}
+
+void NetFtSensor::Stop() {
+  if (fd_ >= 0) Send(kRdtStop, nullptr);
+}
+
+ReadStatus NetFtSensor::Read(FtSample* out, int timeout_ms) {
+  if (fd_ < 0) return ReadStatus::kError;
+  const double deadline = MonotonicSeconds() + 1e-3 * timeout_ms;
+  for (;;) {
+    while (next_ < pending_) {
+      const RdtRecord r = DecodeRdtRecord(buf_, next_++);
+      if (!seq_.Observe(r.rdt_sequence, &stats_)) continue;  // duplicate: counted, not recorded twice
+      out->host_time_s = pending_time_;
+      out->sequence = r.rdt_sequence;
+      out->status = r.status;
+      for (int k = 0; k < 3; ++k) out->w[k] = r.counts[k] / opt_.counts_per_force;
+      for (int k = 3; k < 6; ++k) out->w[k] = r.counts[k] / opt_.counts_per_torque;
+      if (r.status != 0) ++stats_.flagged;
+      ++stats_.received;
+      return ReadStatus::kSample;
+    }
+    const double left_ms = 1e3 * (deadline - MonotonicSeconds());
+    const int w = WaitReadable(fd_, left_ms > 0 ? static_cast<int>(left_ms + 0.999) : 0);
+    if (w < 0) return ReadStatus::kError;
+    if (w == 0) {
+      if (MonotonicSeconds() >= deadline) return ReadStatus::kTimeout;
+      continue;
+    }
+    const ssize_t n = ::recv(fd_, buf_, sizeof buf_, MSG_DONTWAIT);
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
+      if (errno == ECONNREFUSED) continue;  // ICMP from a device not (yet) listening
+      return ReadStatus::kError;
+    }
+    const int count = RdtRecordCount(static_cast<size_t>(n));
+    if (count < 0) {
+      ++stats_.malformed;
+      continue;
+    }
+    pending_ = count;
+    next_ = 0;
+    pending_time_ = MonotonicSeconds();
+  }
+}
+
+}  // namespace flt
