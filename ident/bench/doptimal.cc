@@ -29,11 +29,6 @@ bool InvertSpd(const Eigen::MatrixXd& m, Eigen::MatrixXd* inv, double* log_det) 
   return true;
 }
 
-// d_b(x) = f^T A f for every candidate.
-Eigen::VectorXd Leverage(const Eigen::MatrixXd& f, const Eigen::MatrixXd& a) {
-  return ((f * a).array() * f.array()).rowwise().sum();
-}
-
 void RankOne(Eigen::MatrixXd* a, const Eigen::VectorXd& f, double sign) {
   // (M + s f f^T)^-1 = A - s A f f^T A / (1 + s f^T A f)
   const Eigen::VectorXd af = *a * f;
@@ -57,73 +52,81 @@ bool DesignVariance(const std::vector<Eigen::MatrixXd>& blocks, const std::vecto
   return true;
 }
 
-bool DOptimalSelect(const std::vector<Eigen::MatrixXd>& blocks, int n, std::vector<int>* chosen, std::string* error) {
+bool OptimalSelect(const std::vector<Eigen::MatrixXd>& blocks, int n, Criterion crit, std::vector<int>* chosen,
+                   std::string* error) {
   chosen->clear();
+  const char* name = crit == Criterion::kD ? "D-optimal" : "A-optimal";
   if (blocks.empty() || blocks[0].rows() == 0) {
-    *error = "D-optimal: no candidates";
+    *error = std::string(name) + ": no candidates";
     return false;
   }
   const int nc = static_cast<int>(blocks[0].rows());
   int pmax = 0;
   for (const auto& b : blocks) pmax = std::max<int>(pmax, static_cast<int>(b.cols()));
   if (n < pmax) {
-    *error = "D-optimal: a budget of " + std::to_string(n) + " design units cannot determine " + std::to_string(pmax) +
-             " coefficients (need at least that many)";
+    *error = std::string(name) + ": a budget of " + std::to_string(n) + " design units cannot determine " +
+             std::to_string(pmax) + " coefficients (need at least that many)";
     return false;
   }
   const size_t nb = blocks.size();
-  auto score = [&](const std::vector<Eigen::MatrixXd>& inv, Eigen::VectorXd* s) {
+  // Improvement of the criterion when candidate i is added to the design with inverses `inv`.
+  auto gains = [&](const std::vector<Eigen::MatrixXd>& inv, Eigen::VectorXd* s) {
     s->setZero(nc);
-    for (size_t b = 0; b < nb; ++b) *s += Leverage(blocks[b], inv[b]).array().log1p().matrix();
+    for (size_t b = 0; b < nb; ++b) {
+      const Eigen::MatrixXd af = blocks[b] * inv[b];
+      const Eigen::ArrayXd d = (af.array() * blocks[b].array()).rowwise().sum();
+      if (crit == Criterion::kD)
+        *s += d.log1p().matrix();
+      else
+        *s += (af.array().square().rowwise().sum() / (1.0 + d)).matrix();
+    }
   };
-  // Greedy construction from a small ridge.
+  // Loss of the criterion when the row `r` is removed; false if the design cannot lose it.
+  auto loss_of = [&](const std::vector<Eigen::MatrixXd>& inv, int r, double* loss) {
+    *loss = 0;
+    for (size_t b = 0; b < nb; ++b) {
+      const Eigen::VectorXd f = blocks[b].row(r).transpose();
+      const Eigen::VectorXd af = inv[b] * f;
+      const double d = f.dot(af);
+      if (1.0 - d < 1e-9) return false;
+      *loss += crit == Criterion::kD ? -std::log1p(-d) : af.squaredNorm() / (1.0 - d);
+    }
+    return true;
+  };
   std::vector<Eigen::MatrixXd> inv(nb);
   const double ridge = 1e-6;
   for (size_t b = 0; b < nb; ++b) inv[b] = Eigen::MatrixXd::Identity(blocks[b].cols(), blocks[b].cols()) / ridge;
   Eigen::VectorXd s;
   for (int k = 0; k < n; ++k) {
-    score(inv, &s);
+    gains(inv, &s);
     int best;
     s.maxCoeff(&best);
     chosen->push_back(best);
     for (size_t b = 0; b < nb; ++b) RankOne(&inv[b], blocks[b].row(best).transpose(), +1);
   }
-  // Exchange passes.
-  double crit_prev = -INFINITY;
+  double prev = -INFINITY;
   for (int pass = 0; pass < 30; ++pass) {
-    double crit = 0;
-    bool ok = true;
-    for (size_t b = 0; b < nb && ok; ++b) {
+    double value = 0;
+    for (size_t b = 0; b < nb; ++b) {
       double ld;
-      ok = InvertSpd(Information(blocks[b], *chosen, 0.0), &inv[b], &ld);
-      crit += ld;
+      if (!InvertSpd(Information(blocks[b], *chosen, 0.0), &inv[b], &ld)) {
+        *error = std::string(name) + ": the information matrix is singular (too few distinct candidates for the basis)";
+        return false;
+      }
+      value += crit == Criterion::kD ? ld : -inv[b].trace();
     }
-    if (!ok) {
-      *error = "D-optimal: the information matrix is singular (too few distinct candidates for the basis)";
-      return false;
-    }
-    if (crit <= crit_prev + 1e-9) break;
-    crit_prev = crit;
+    if (value <= prev + 1e-9 * std::abs(prev)) break;
+    prev = value;
     for (int k = 0; k < n; ++k) {
       const int out = (*chosen)[k];
-      // Removing `out` first: skip rows the design cannot lose (leverage ~ 1).
-      bool removable = true;
-      for (size_t b = 0; b < nb; ++b) {
-        const Eigen::VectorXd f = blocks[b].row(out).transpose();
-        if (1.0 - f.dot(inv[b] * f) < 1e-9) removable = false;
-      }
-      if (!removable) continue;
+      double loss;
+      if (!loss_of(inv, out, &loss)) continue;
       std::vector<Eigen::MatrixXd> trial = inv;
-      double loss = 0;
-      for (size_t b = 0; b < nb; ++b) {
-        const Eigen::VectorXd f = blocks[b].row(out).transpose();
-        loss += std::log1p(-f.dot(inv[b] * f));
-        RankOne(&trial[b], f, -1);
-      }
-      score(trial, &s);
+      for (size_t b = 0; b < nb; ++b) RankOne(&trial[b], blocks[b].row(out).transpose(), -1);
+      gains(trial, &s);
       int best;
       const double gain = s.maxCoeff(&best);
-      if (best == out || gain + loss <= 1e-10) continue;
+      if (best == out || gain - loss <= 1e-10 * (1.0 + std::abs(loss))) continue;
       (*chosen)[k] = best;
       for (size_t b = 0; b < nb; ++b) RankOne(&trial[b], blocks[b].row(best).transpose(), +1);
       inv.swap(trial);

@@ -15,6 +15,16 @@ namespace flt {
 
 namespace {
 
+const char* DesignName(DesignKind d) {
+  switch (d) {
+    case DesignKind::kFull: return "full grid";
+    case DesignKind::kDOptimal: return "D-optimal";
+    case DesignKind::kAOptimal: return "A-optimal";
+    case DesignKind::kRandom: return "random subset";
+  }
+  return "?";
+}
+
 double Clean(double v) { return std::round(v * 1e9) / 1e9; }
 
 std::vector<double> Levels(double lo, double hi, int n) {
@@ -60,7 +70,8 @@ VarianceSummary Summarise(const std::string& label, const std::vector<Eigen::Mat
 bool ChooseBudget(const PlanOptions& opt, const std::vector<Eigen::MatrixXd>& blocks, int units, std::mt19937_64& rng,
                   std::vector<int>* chosen, std::string* error) {
   const int nc = static_cast<int>(blocks[0].rows());
-  if (opt.design == DesignKind::kDOptimal) return DOptimalSelect(blocks, units, chosen, error);
+  if (opt.design == DesignKind::kDOptimal) return OptimalSelect(blocks, units, Criterion::kD, chosen, error);
+  if (opt.design == DesignKind::kAOptimal) return OptimalSelect(blocks, units, Criterion::kA, chosen, error);
   if (units > nc) {
     *error = "random design: budget exceeds the " + std::to_string(nc) + " grid candidates";
     return false;
@@ -80,10 +91,9 @@ void AddVarianceReport(const PlanOptions& opt, const std::vector<Eigen::MatrixXd
     plan->variance.push_back(Summarise("full grid", blocks, all, rows_per_unit));
     return;
   }
-  plan->variance.push_back(
-      Summarise(opt.design == DesignKind::kDOptimal ? "D-optimal" : "random subset", blocks, chosen, rows_per_unit));
+  plan->variance.push_back(Summarise(DesignName(opt.design), blocks, chosen, rows_per_unit));
   plan->variance.push_back(Summarise("full grid", blocks, all, rows_per_unit));
-  if (opt.design == DesignKind::kDOptimal && chosen.size() <= all.size()) {
+  if (opt.design != DesignKind::kRandom && chosen.size() <= all.size()) {
     std::vector<int> r = all;
     std::shuffle(r.begin(), r.end(), rng);
     r.resize(chosen.size());
@@ -263,26 +273,26 @@ std::vector<std::string> FormatVarianceReport(const Plan& plan) {
   char line[256];
   out.push_back("expected coefficient variance var(c)/sigma^2, inputs scaled to [-1,1] (" +
                 std::to_string(plan.basis.size()) + " basis terms):");
-  std::snprintf(line, sizeof line, "  %-26s %6s %12s %12s %12s %10s", "design", "rows", "mean var", "max var",
-                "n*mean var", "D-eff/row");
+  std::snprintf(line, sizeof line, "  %-26s %6s %12s %12s %12s %10s %10s", "design", "rows", "mean var", "max var",
+                "n*mean var", "D-eff/row", "grid rows");
   out.push_back(line);
   const double p = static_cast<double>(plan.basis.size());
-  const double ref = plan.variance.empty() ? 0 : plan.variance.back().log_det;
-  (void)ref;
   // D-efficiency per row against the full grid: (det(M/n) / det(M_full/n_full))^(1/p).
-  double full_ld = NAN;
+  // "grid rows": rows a design with the full grid's proportions needs for the same mean variance.
+  double full_ld = NAN, full_nvar = NAN;
   int full_n = 0;
   for (const auto& v : plan.variance)
     if (v.label == "full grid") {
       full_ld = v.log_det;
       full_n = v.rows;
+      full_nvar = v.mean_var * v.rows;
     }
   for (const auto& v : plan.variance) {
     double deff = NAN;
     if (std::isfinite(full_ld) && std::isfinite(v.log_det) && v.rows > 0)
       deff = std::exp((v.log_det - full_ld) / p + std::log(static_cast<double>(full_n) / v.rows));
-    std::snprintf(line, sizeof line, "  %-26s %6d %12.4g %12.4g %12.4g %10.3f", v.label.c_str(), v.rows, v.mean_var,
-                  v.max_var, v.mean_var * v.rows, deff);
+    std::snprintf(line, sizeof line, "  %-26s %6d %12.4g %12.4g %12.4g %10.3f %10.0f", v.label.c_str(), v.rows, v.mean_var,
+                  v.max_var, v.mean_var * v.rows, deff, full_nvar / v.mean_var);
     out.push_back(line);
   }
   return out;
@@ -296,7 +306,7 @@ std::string FormatPlanCsv(const Plan& plan, const PlanOptions& opt) {
   std::snprintf(line, sizeof line,
                 "# envelope: eta %.4g..%.4g (fraction), deflection |d| <= %.4g deg; seed %llu; design %s%s\n",
                 opt.eta_min, opt.eta_max, opt.deflection_max_deg, static_cast<unsigned long long>(opt.seed),
-                opt.design == DesignKind::kFull ? "full grid" : (opt.design == DesignKind::kDOptimal ? "D-optimal" : "random"),
+                DesignName(opt.design),
                 opt.design == DesignKind::kFull ? "" : (", budget " + std::to_string(opt.budget)).c_str());
   s += line;
   s += "# units: eta fraction 0..1, deflections deg; centre 1 = repeated centre point; pair/setting -1 = none\n";

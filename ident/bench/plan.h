@@ -14,8 +14,8 @@
 //   at the end and after every `centre_every` setpoints (lateral: a centre pair between
 //   settings), so drift is visible and the repeat spread measures the noise floor.
 // Budget designs (--budget N): N rows chosen from the full grid for the fitted basis
-//   (SecondOrderBasis of ident/fit/component_fit.h): D-optimal (exchange algorithm, see
-//   doptimal.h) or a random subset for comparison. Vertical: the Fz/Tz basis in all six
+//   (SecondOrderBasis of ident/fit/component_fit.h): D-optimal or A-optimal (exchange
+//   algorithm, see doptimal.h), or a random subset for comparison. Vertical: the Fz/Tz basis in all six
 //   inputs. Lateral: pairs are the unit; the criterion sums the log-determinants of the
 //   Fx_upper (eta1, eta2, |theta1|, odd) and Fx_lower (eta1, eta2, theta2, odd) information.
 // Every design reports the expected coefficient variance, var(c_k) / sigma^2 =
@@ -29,7 +29,7 @@
 namespace flt {
 
 enum class Rig { kVertical, kLateral };
-enum class DesignKind { kFull, kDOptimal, kRandom };
+enum class DesignKind { kFull, kDOptimal, kAOptimal, kRandom };
 
 struct PlanOptions {
   Rig rig = Rig::kVertical;

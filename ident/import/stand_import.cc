@@ -1,0 +1,300 @@
+#include "ident/import/stand_import.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+
+#include "ident/io/bench_log.h"
+#include "runtime/model/polynomial.h"
+
+namespace flt {
+
+namespace {
+
+std::string Lower(std::string_view s) {
+  std::string o(s);
+  for (char& c : o)
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  return o;
+}
+
+// Unit spelled without separators or case: "N·m", "N*m", "N.m", "Nm" -> "nm".
+std::string UnitKey(std::string_view u) {
+  std::string o;
+  for (unsigned char c : u) {
+    if ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'))
+      o += static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+  }
+  return o;
+}
+
+bool IsThrottle(const std::string& d) { return d == "eta1" || d == "eta2"; }
+bool IsDeflection(const std::string& d) { return IsInputName(d) && !IsThrottle(d); }
+
+struct Term {
+  double sign = 1;
+  int col = -1;
+};
+struct Mapping {
+  std::string dest, spec;
+  std::vector<Term> terms;
+  std::string conversion;  // for the comment
+};
+
+int FindColumn(const StandTable& t, const std::string& key, std::string* error) {
+  const std::string k = Lower(key);
+  for (size_t i = 0; i < t.columns.size(); ++i) {
+    const auto& c = t.columns[i];
+    if (Lower(c.header) == k || Lower(c.name) == k || SanitizeName(c.name) == k ||
+        SanitizeName(c.name) + "_" + SanitizeName(c.unit) == k)
+      return static_cast<int>(i);
+  }
+  std::vector<int> pre;
+  for (size_t i = 0; i < t.columns.size(); ++i)
+    if (Lower(t.columns[i].name).rfind(k, 0) == 0) pre.push_back(static_cast<int>(i));
+  if (pre.size() == 1) return pre[0];
+  std::string names;
+  for (const auto& c : t.columns) names += " '" + c.header + "'";
+  *error = t.source + ": " + (pre.empty() ? "no column matches '" : "several columns start with '") + key +
+           "' (columns:" + names + ")";
+  return -1;
+}
+
+bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std::string* error) {
+  const auto eq = spec.rfind('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
+    *error = "--map '" + spec + "': expected SRC=DEST (e.g. \"ESC signal=eta1\", \"T_A+T_B=Fz\")";
+    return false;
+  }
+  m->spec = spec;
+  m->dest = spec.substr(eq + 1);
+  if (!IsInputName(m->dest) && !IsMeasuredName(m->dest) && m->dest != "t") {
+    *error = "--map '" + spec + "': '" + m->dest + "' is not a canonical column (eta1..delta2, Fx..Tz, t)";
+    return false;
+  }
+  const std::string src = spec.substr(0, eq);
+  // Split on + and - that separate terms (a '-' inside a name like "T-A" needs the full header).
+  std::string cur;
+  double sign = 1;
+  auto flush = [&]() -> bool {
+    std::string s = cur;
+    while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+    while (!s.empty() && s.back() == ' ') s.pop_back();
+    if (s.empty()) {
+      *error = "--map '" + spec + "': empty term";
+      return false;
+    }
+    const int c = FindColumn(t, s, error);
+    if (c < 0) return false;
+    m->terms.push_back({sign, c});
+    cur.clear();
+    return true;
+  };
+  // A header containing '+'/'-' itself still matches as a whole.
+  std::string tmp;
+  if (FindColumn(t, src, &tmp) >= 0) {
+    m->terms.push_back({1, FindColumn(t, src, &tmp)});
+    return true;
+  }
+  int depth = 0;
+  for (char ch : src) {
+    if (ch == '(') ++depth;
+    if (ch == ')') --depth;
+    if ((ch == '+' || ch == '-') && depth == 0 && !cur.empty()) {
+      if (!flush()) return false;
+      sign = ch == '+' ? 1 : -1;
+      continue;
+    }
+    cur += ch;
+  }
+  return flush();
+}
+
+// Converts source column `c` to the unit of `dest`; the description goes to *how.
+bool ConvertTerm(const StandColumn& c, const std::string& dest, const ImportOptions& opt, double* scale, double* offset,
+                 std::string* how, std::string* error) {
+  const std::string u = UnitKey(c.unit);
+  char b[200];
+  *offset = 0;
+  if (IsThrottle(dest)) {
+    const bool rpm_name = Lower(c.name).find("rpm") != std::string::npos;
+    if (c.unit.find('%') != std::string::npos) {
+      *scale = 0.01;
+      std::snprintf(b, sizeof b, "v / 100 (percent)");
+    } else if (u == "us") {
+      if (!(opt.pwm_max_us > opt.pwm_min_us)) {
+        *error = "PWM range: max must exceed min";
+        return false;
+      }
+      *scale = 1.0 / (opt.pwm_max_us - opt.pwm_min_us);
+      *offset = -opt.pwm_min_us * *scale;
+      std::snprintf(b, sizeof b, "(v - %g us) / (%g us - %g us)", opt.pwm_min_us, opt.pwm_max_us, opt.pwm_min_us);
+    } else if (u == "rpm" || (u.empty() && rpm_name)) {
+      if (!(opt.rpm_full > 0)) {
+        *error = "column '" + c.header + "' is a speed in RPM: give --rpm-full (the RPM that counts as throttle 1)";
+        return false;
+      }
+      *scale = 1.0 / opt.rpm_full;
+      std::snprintf(b, sizeof b, "v / %g RPM (rotor speed as the throttle variable)", opt.rpm_full);
+    } else if (u.empty()) {
+      *scale = 1;
+      std::snprintf(b, sizeof b, "as is (a fraction)");
+    } else {
+      *error = "column '" + c.header + "': no throttle conversion from unit '" + c.unit + "' (us, %, RPM or a fraction)";
+      return false;
+    }
+    *how = b;
+    return true;
+  }
+  const std::string canon = dest == "t" ? "s" : UnitOf(dest);
+  if (!UnitFactor(dest, c.unit, scale)) {
+    *error = "column '" + c.header + "': cannot convert unit '" + c.unit + "' to " + canon + " for " + dest +
+             (c.unit.empty() ? " (the header states no unit)" : "");
+    return false;
+  }
+  std::snprintf(b, sizeof b, "v * %.10g (%s -> %s)", *scale, c.unit.c_str(), canon.c_str());
+  *how = b;
+  return true;
+}
+
+}  // namespace
+
+bool UnitFactor(const std::string& dest, const std::string& unit, double* f) {
+  const std::string u = UnitKey(unit);
+  static const std::map<std::string, double> force = {{"n", 1},        {"mn", 1e-3},     {"gf", 9.80665e-3},
+                                                      {"g", 9.80665e-3}, {"kgf", 9.80665}, {"kg", 9.80665},
+                                                      {"lbf", 4.4482216152605}, {"ozf", 0.27801385095378125}};
+  static const std::map<std::string, double> torque = {{"nm", 1},          {"nmm", 1e-3},       {"kgfcm", 0.0980665},
+                                                       {"ozfin", 0.0070615518333333}, {"lbfin", 0.1129848290276167},
+                                                       {"lbfft", 1.3558179483314004}};
+  static const std::map<std::string, double> angle = {{"deg", 1}, {"", 1}, {"rad", 57.29577951308232}};
+  static const std::map<std::string, double> time = {{"s", 1}, {"ms", 1e-3}, {"min", 60}};
+  const std::map<std::string, double>* m = nullptr;
+  if (dest == "Fx" || dest == "Fy" || dest == "Fz") m = &force;
+  if (dest == "Tx" || dest == "Ty" || dest == "Tz") m = &torque;
+  if (IsDeflection(dest)) m = &angle;
+  if (dest == "t") m = &time;
+  if (!m) return false;
+  const auto it = m->find(u);
+  if (it == m->end()) return false;
+  *f = it->second;
+  return true;
+}
+
+bool ImportStandExport(std::string_view text, const std::string& source, const ImportOptions& opt, ImportResult* out,
+                       std::string* error) {
+  *out = ImportResult{};
+  StandTable t;
+  if (!ParseStandTable(text, source, &t, error)) return false;
+  bool has_esc = false, has_thrust = false;
+  for (const auto& c : t.columns) {
+    has_esc |= Lower(c.name) == "esc signal";
+    has_thrust |= Lower(c.name) == "thrust";
+  }
+  out->format = has_esc && has_thrust ? "rcbenchmark" : "generic";
+
+  // Mappings: defaults of the format, replaced by explicit ones with the same destination.
+  std::vector<std::string> specs;
+  std::set<std::string> explicit_dest;
+  for (const auto& s : opt.maps) explicit_dest.insert(s.substr(s.rfind('=') + 1));
+  if (opt.defaults && out->format == "rcbenchmark") {
+    for (const char* d : {"Time=t", "ESC signal=eta1", "Thrust=Fz", "Torque=Tz"}) {
+      const std::string s = d;
+      const std::string dest = s.substr(s.rfind('=') + 1);
+      std::string e;
+      if (explicit_dest.count(dest) || FindColumn(t, s.substr(0, s.rfind('=')), &e) < 0) continue;
+      specs.push_back(s);
+    }
+  }
+  for (const auto& s : opt.maps) specs.push_back(s);
+  std::vector<Mapping> maps;
+  std::set<std::string> dests;
+  std::set<int> used;
+  for (const auto& s : specs) {
+    Mapping m;
+    if (!ParseMapping(t, s, &m, error)) return false;
+    if (!dests.insert(m.dest).second) {
+      *error = "--map: '" + m.dest + "' is mapped twice";
+      return false;
+    }
+    maps.push_back(std::move(m));
+  }
+  if (!dests.count("eta1")) {
+    std::string names;
+    for (const auto& c : t.columns) names += " '" + c.header + "'";
+    *error = source + ": no column maps to eta1: pass --map SRC=eta1 (columns:" + names + ")";
+    return false;
+  }
+  bool measured = false;
+  for (const auto& d : dests) measured |= IsMeasuredName(d);
+  if (!measured) {
+    *error = source + ": no column maps to a measured force or torque (Fx..Tz): pass e.g. --map \"Thrust=Fz\"";
+    return false;
+  }
+
+  const size_t n = t.rows();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out->comments.push_back("imported from " + source + " by float-ident import (format " + out->format + ")");
+  std::vector<std::string> units;
+  // Canonical columns in DESIGN.md order.
+  std::vector<std::string> order = {"t"};
+  for (const auto* nm : kInputNames) order.push_back(nm);
+  for (const auto& nm : kMeasuredNames) order.push_back(nm);
+  for (const auto& d : order) {
+    auto it = std::find_if(maps.begin(), maps.end(), [&](const Mapping& m) { return m.dest == d; });
+    if (it == maps.end()) continue;
+    std::vector<double> v(n, 0.0);
+    std::string how;
+    for (const auto& term : it->terms) {
+      const StandColumn& c = t.columns[term.col];
+      if (c.kind != StandColumn::kNumeric) {
+        *error = source + ": column '" + c.header + "' mapped to " + d + " is " +
+                 (c.kind == StandColumn::kEmpty ? "empty" : "text (line " + std::to_string(c.first_text_line) + ")");
+        return false;
+      }
+      double scale, offset;
+      std::string h;
+      if (!ConvertTerm(c, d, opt, &scale, &offset, &h, error)) return false;
+      for (size_t r = 0; r < n; ++r) v[r] += term.sign * (c.values[r] * scale + offset);  // NaN stays NaN
+      how += std::string(how.empty() ? (term.sign < 0 ? "-" : "") : (term.sign < 0 ? " - " : " + ")) + "'" + c.header +
+             "': " + h;
+      used.insert(term.col);
+    }
+    out->comments.push_back(d + " <- " + how);
+    out->log.add_column(d, std::move(v));
+    units.push_back(d + " " + (d == "t" ? "s" : UnitOf(d) == "1" ? "fraction" : UnitOf(d)));
+  }
+  // Every other numeric column travels as an auxiliary channel.
+  std::set<std::string> names(order.begin(), order.end());
+  std::vector<std::string> dropped;
+  for (size_t i = 0; i < t.columns.size(); ++i) {
+    const StandColumn& c = t.columns[i];
+    if (used.count(static_cast<int>(i))) continue;
+    if (c.kind != StandColumn::kNumeric) {
+      dropped.push_back("'" + c.header + "' (" + (c.kind == StandColumn::kEmpty ? "empty" : "text") + ")");
+      continue;
+    }
+    std::string name = SanitizeName(c.name) + (c.unit.empty() ? "" : "_" + SanitizeName(c.unit));
+    for (int k = 2; names.count(name); ++k) name = SanitizeName(c.name) + "_" + std::to_string(k);
+    names.insert(name);
+    out->log.add_column(name, c.values);
+    units.push_back(name + " " + (c.unit.empty() ? "(none)" : c.unit) + " ('" + c.header + "')");
+  }
+  std::string u = "units:";
+  for (size_t i = 0; i < units.size(); ++i) u += (i ? ", " : " ") + units[i];
+  out->comments.push_back(u);
+  if (!dropped.empty()) {
+    std::string d = "dropped:";
+    for (const auto& s : dropped) d += " " + s;
+    out->comments.push_back(d);
+    out->notes.push_back(d);
+  }
+  out->log.source = source;
+  out->log.line_of_row = t.line_of_row;
+  (void)nan;
+  return true;
+}
+
+}  // namespace flt
