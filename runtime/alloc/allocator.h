@@ -42,6 +42,10 @@ struct AllocatorConfig {
   Vec6 weights = (Vec6() << 1.0, 1.0, 10.0, 100.0, 100.0, 30.0).finished();
   double deadline_us = 500.0;   // fast backend: stop iterating after this (best iterate kept)
   int max_iterations = 30;
+  // |achieved - requested| per axis (N, N*m) within which a command counts as attained (kOk).
+  Vec6 tolerance = (Vec6() << 1e-4, 1e-4, 1e-4, 1e-5, 1e-5, 1e-5).finished();
+  // Where a failed actuator is held (removed from the optimisation): motor off, surface centred.
+  Vec6 failed_value = Vec6::Zero();
 };
 
 struct AllocationResult {
@@ -71,7 +75,11 @@ class Allocator {
 
 // Backends by name: "lca" (closed-form linear baseline), "fast" (in-house projected
 // Gauss-Newton/LM, default), "ipopt" (Ipopt through its C++ TNLP interface, warm-started).
-// The lca backend needs the coefficients of a linear fit of the same bench data (`linear`).
+// The lca backend needs the coefficients of a linear fit of the same bench data: the model
+// file's top-level "linear_baseline" (ident/fit/linear_baseline.h); without it, it is refused
+// with an error, and the fast backend restarts from the box centre instead of the lca answer.
+// Faults: a failed actuator is held at config.failed_value, a stuck one at its stuck value;
+// both are removed from the optimisation (their saturated[] entry stays 0).
 std::unique_ptr<Allocator> MakeAllocator(const std::string& backend, const ModelFile& model,
                                          const AllocatorConfig& config, std::string* error);
 

@@ -1,0 +1,68 @@
+#include <chrono>
+
+#include "runtime/alloc/allocator_base.h"
+#include "runtime/alloc/backends.h"
+#include "runtime/alloc/box_lm.h"
+#include "runtime/alloc/lca.h"
+
+namespace flt {
+
+namespace {
+
+class FastAllocator final : public AllocatorBase {
+ public:
+  const char* name() const override { return "fast"; }
+  bool Configure(const ModelFile& model, const AllocatorConfig& config, std::string* error) {
+    if (!ConfigureBase(model, config, error)) return false;
+    std::string ignored;  // without a linear baseline the restart starts from the box centre
+    linear_.Parse(model, &ignored);
+    attained_cost_ = config_.tolerance.cwiseAbs2().dot(config_.weights);
+    if (!compiled_.Build(model_, error)) return false;
+    return true;
+  }
+
+ private:
+  Outcome Solve(const Step& s) noexcept override {
+    const auto t0 = std::chrono::steady_clock::now();
+    BoxLmProblem p;
+    p.model = &compiled_;
+    p.aux = s.aux;
+    p.w_cmd = s.w_cmd;
+    p.weights = config_.weights;
+    p.lo = s.lo;
+    p.hi = s.hi;
+    p.scale = scale_;
+    BoxLmOptions opt;
+    opt.max_iterations = config_.max_iterations;
+    opt.deadline = t0 + std::chrono::nanoseconds(static_cast<long long>(config_.deadline_us * 1e3));
+    BoxLmResult best = SolveBoxLm(p, s.start, opt);
+    Outcome o;
+    o.iterations = best.iterations;
+    // Not attained from the warm start: the command is outside the attainable set, or the
+    // warm start sits in a poor local minimum. One restart from a different basin decides.
+    if (best.cost > attained_cost_ && !best.deadline_hit) {
+      Vec6 seed = 0.5 * (s.lo + s.hi);
+      if (linear_.ok()) linear_.Solve(s.w_cmd, s.lo, s.hi, &seed);
+      const BoxLmResult again = SolveBoxLm(p, seed, opt);
+      o.iterations += again.iterations;
+      if (again.cost < best.cost) best = again;
+      best.deadline_hit = best.deadline_hit || again.deadline_hit;
+    }
+    o.u = best.u;
+    o.deadline_hit = best.deadline_hit;
+    return o;
+  }
+  LinearBaseline linear_;
+  CompiledWrench compiled_;
+  double attained_cost_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Allocator> MakeFastAllocator(const ModelFile& model, const AllocatorConfig& config, std::string* error) {
+  auto a = std::make_unique<FastAllocator>();
+  if (!a->Configure(model, config, error)) return nullptr;
+  return a;
+}
+
+}  // namespace flt
