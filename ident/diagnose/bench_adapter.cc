@@ -1,0 +1,435 @@
+#include "ident/diagnose/bench_adapter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <set>
+
+#include "ident/io/bench_log.h"
+#include "ident/split.h"
+
+namespace flt::diagnose {
+
+using nlohmann::json;
+
+namespace {
+
+std::string Fmt(double v, const char* f = "%.4g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string WordsFor(const std::string& n) {
+  if (n == "eta1") return "the upper rotor throttle eta1";
+  if (n == "eta2") return "the lower rotor throttle eta2";
+  if (n == "theta1") return "the upper x surface theta1";
+  if (n == "theta2") return "the lower x surface theta2";
+  if (n == "delta1") return "the upper y surface delta1";
+  if (n == "delta2") return "the lower y surface delta2";
+  if (n == "vbat") return "the battery voltage vbat";
+  if (n == "temp") return "the temperature temp";
+  if (n == "t") return "time t";
+  return n;
+}
+
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string UtcNow() {
+  std::time_t t = std::time(nullptr);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return b;
+}
+
+}  // namespace
+
+bool CheckModelMatchesLog(const ModelFile& model, const CsvTable& log, std::string* error) {
+  for (const auto& v : model.inputs) {
+    const int c = log.find(v.name);
+    if (c < 0) {
+      *error = log.source + ": the model's input '" + v.name + "' is not a column of the log (the model was fitted on " +
+               "a log with it; this log has a different set of inputs)";
+      return false;
+    }
+    if (!std::isfinite(v.seen_min) || !std::isfinite(v.seen_max)) continue;
+    const auto& col = log.cols[c];
+    const double lo = *std::min_element(col.begin(), col.end()), hi = *std::max_element(col.begin(), col.end());
+    const double wm = v.seen_max - v.seen_min, wl = hi - lo;
+    const std::string ranges = "the log's " + v.name + " spans [" + Fmt(lo) + ", " + Fmt(hi) + "], the model was fitted on [" +
+                               Fmt(v.seen_min) + ", " + Fmt(v.seen_max) + "]" + (v.unit.empty() ? "" : " " + v.unit);
+    if (wm > 0 && wl > 0 && (wl > 5 * wm || wl < wm / 5)) {
+      *error = log.source + ": " + ranges + ": a range this different suggests other units (radians vs degrees, "
+               "percent vs fraction) or another rig";
+      return false;
+    }
+    const double overlap = std::min(hi, v.seen_max) - std::max(lo, v.seen_min);
+    if (wl > 0 && overlap < 0.5 * wl) {
+      *error = log.source + ": " + ranges + ": most of the log lies outside the model's range, where the model is an "
+               "extrapolation; diagnose a log from the model's envelope";
+      return false;
+    }
+  }
+  for (const auto& a : model.auxiliary)
+    if (!log.has(a.name)) {
+      *error = log.source + ": the model uses auxiliary variable '" + a.name + "', which is not a column of the log";
+      return false;
+    }
+  bool any = false;
+  for (const auto& [name, c] : model.components) {
+    (void)c;
+    const bool split = (name == "Fx_upper" || name == "Fx_lower") && log.has("Fx");
+    any |= log.has(name) || split;
+  }
+  if (!any) {
+    std::string comps;
+    for (const auto& [name, c] : model.components) comps += " " + name;
+    *error = log.source + ": the log measures none of the model's components (" + comps.substr(1) + ")";
+    return false;
+  }
+  return true;
+}
+
+bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const BenchOptions& opt,
+                        std::vector<Problem>* problems, std::vector<std::string>* notes, std::string* error) {
+  problems->clear();
+  if (!CheckModelMatchesLog(model, log, error)) return false;
+  const std::vector<std::string> aux = AuxiliaryNames(log);
+  const std::vector<std::string> model_vars = model.variable_names();
+  SplitResult split;
+  bool split_done = false;
+  for (const auto& [name, comp] : model.components) {
+    if (!opt.only.empty() && std::find(opt.only.begin(), opt.only.end(), name) == opt.only.end()) continue;
+    const bool via_split = name == "Fx_upper" || name == "Fx_lower";
+    if (!via_split && !log.has(name)) {
+      notes->push_back(name + ": not measured in this log; not diagnosed");
+      continue;
+    }
+    if (via_split && !log.has("Fx")) {
+      notes->push_back(name + ": the log has no Fx column; not diagnosed");
+      continue;
+    }
+    if (via_split && !split_done) {
+      if (!SplitLateral(log, "Fx", opt.split_tol, &split, error)) return false;
+      split_done = true;
+      if (split.pairs.empty()) {
+        *error = log.source + ": the model has " + name + ", observed through reversed theta1 pairs, but the log's Fx rows " +
+                 "contain no pair";
+        return false;
+      }
+    }
+    Problem p;
+    p.component = name;
+    p.unit = comp.unit;
+    // Columns: the model's inputs, then every auxiliary channel of the log.
+    for (const auto& in : model.inputs) p.names.push_back(in.name);
+    const int n_inputs = static_cast<int>(p.names.size());
+    for (const auto& a : aux) p.names.push_back(a);
+    for (const auto& nm : p.names) {
+      p.units.push_back(UnitOf(nm));
+      p.words.push_back(WordsFor(nm));
+    }
+    std::vector<std::vector<double>> rows;
+    std::vector<double> y;
+    if (via_split) {
+      for (const auto& pr : split.pairs) {
+        std::vector<double> r;
+        for (int i = 0; i < n_inputs; ++i) {
+          const std::string& in = p.names[i];
+          r.push_back(in == "eta1" ? pr.eta1 : in == "eta2" ? pr.eta2 : in == "theta1" ? pr.theta1 : in == "theta2" ? pr.theta2 : 0.0);
+        }
+        for (const auto& a : aux) {
+          const auto it = std::find(split.aux_names.begin(), split.aux_names.end(), a);
+          r.push_back(it == split.aux_names.end() ? std::nan("") : pr.aux[it - split.aux_names.begin()]);
+        }
+        rows.push_back(r);
+        y.push_back(name == "Fx_upper" ? pr.upper : pr.lower);
+        p.line.push_back(log.line_of_row[std::max(pr.row_plus, pr.row_minus)]);
+      }
+    } else {
+      const auto& yc = log.col(name);
+      for (size_t r = 0; r < log.rows(); ++r) {
+        if (std::isnan(yc[r])) continue;
+        std::vector<double> row;
+        for (const auto& nm : p.names) row.push_back(log.col(nm)[r]);
+        rows.push_back(row);
+        y.push_back(yc[r]);
+        p.line.push_back(log.line_of_row[r]);
+      }
+    }
+    // Channels with an empty cell in these rows cannot be used here.
+    std::vector<int> keep;
+    for (size_t c = 0; c < p.names.size(); ++c) {
+      bool ok = true;
+      for (const auto& r : rows) ok &= std::isfinite(r[c]);
+      if (ok) keep.push_back(static_cast<int>(c));
+      else if (static_cast<int>(c) >= n_inputs)
+        notes->push_back(name + ": channel '" + p.names[c] + "' has empty cells in its rows; not used as a cause");
+    }
+    for (const auto& a : model.auxiliary)
+      if (std::find(keep.begin(), keep.end(), p.index_of_name(a.name)) == keep.end()) {
+        *error = log.source + ": " + name + ": the model's auxiliary variable '" + a.name + "' is empty in rows of this component";
+        return false;
+      }
+    Problem q;
+    q.component = p.component;
+    q.unit = p.unit;
+    q.line = p.line;
+    for (int c : keep) {
+      q.names.push_back(p.names[c]);
+      q.units.push_back(p.units[c]);
+      q.words.push_back(p.words[c]);
+    }
+    const int n = static_cast<int>(rows.size());
+    q.x.resize(n, keep.size());
+    q.y.resize(n);
+    for (int r = 0; r < n; ++r) {
+      for (size_t k = 0; k < keep.size(); ++k) q.x(r, k) = rows[r][keep[k]];
+      q.y[r] = y[r];
+    }
+    // The component's inputs (its basis variables), other columns are channels.
+    std::vector<std::string> comp_inputs = comp.inputs;
+    if (comp_inputs.empty())
+      for (const auto& t : comp.terms)
+        for (int i = 0; i < t.monomial.num_factors; ++i)
+          if (t.monomial.var[i] < kNumInputs) comp_inputs.push_back(model_vars[t.monomial.var[i]]);
+    for (size_t c = 0; c < q.names.size(); ++c) {
+      const bool is_input = static_cast<int>(c) < n_inputs && static_cast<int>(keep[c]) < n_inputs;
+      if (is_input) {
+        if (std::find(comp_inputs.begin(), comp_inputs.end(), q.names[c]) != comp_inputs.end()) q.inputs.push_back(static_cast<int>(c));
+      } else {
+        q.channels.push_back(static_cast<int>(c));
+      }
+    }
+    q.time = q.index_of_name(opt.time_column);
+    if (!comp.odd_in.empty()) q.odd = q.index_of_name(comp.odd_in);
+    for (const auto& t : comp.terms) {
+      Term term;
+      term.coef = t.coef;
+      for (int i = 0; i < t.monomial.num_factors; ++i) {
+        const int c = q.index_of_name(model_vars[t.monomial.var[i]]);
+        if (c < 0) {
+          *error = log.source + ": " + name + ": the model's variable '" + model_vars[t.monomial.var[i]] + "' is not in the log";
+          return false;
+        }
+        term.factors.push_back({c, t.monomial.pow[i]});
+      }
+      std::sort(term.factors.begin(), term.factors.end(), [](const Factor& a, const Factor& b) { return a.var < b.var; });
+      q.model.push_back(term);
+    }
+    auto index_of = [&](std::string_view nm) { return model.index_of(nm); };
+    for (const auto& text : comp.pruned) {
+      Monomial mono;
+      std::string why;
+      if (!ParseMonomial(text, index_of, &mono, &why)) continue;
+      std::vector<Factor> f;
+      bool ok = true;
+      for (int i = 0; i < mono.num_factors; ++i) {
+        const int c = q.index_of_name(model_vars[mono.var[i]]);
+        ok &= c >= 0;
+        f.push_back({c, mono.pow[i]});
+      }
+      std::sort(f.begin(), f.end(), [](const Factor& a, const Factor& b) { return a.var < b.var; });
+      if (ok && !f.empty()) q.pruned.push_back(f);
+    }
+    // A model that predicts this log worse than its mean does not belong to it.
+    const Eigen::VectorXd res = q.y - Prediction(q);
+    const double tss = (q.y.array() - q.y.mean()).square().sum();
+    const double r2 = tss > 0 ? 1.0 - res.squaredNorm() / tss : 0.0;
+    if (n >= 3 && r2 < 0) {
+      *error = log.source + ": " + name + ": the model predicts this log worse than a constant (R^2 = " + Fmt(r2, "%.3g") +
+               ", RMSE " + Fmt(std::sqrt(res.squaredNorm() / n)) + " " + q.unit + " against the model's own " +
+               Fmt(comp.rmse) + "): another rig, other units or another sign convention?";
+      return false;
+    }
+    problems->push_back(std::move(q));
+  }
+  if (problems->empty()) {
+    *error = log.source + ": nothing to diagnose (no component of the model is measured in the log)";
+    return false;
+  }
+  return true;
+}
+
+bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptions& opt, BenchDiagnosis* out,
+                   std::string* error) {
+  *out = BenchDiagnosis{};
+  std::vector<Problem> problems;
+  if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
+  for (const auto& p : problems) {
+    Diagnosis d;
+    if (!Diagnose(p, opt.engine, &d, error)) {
+      *error = log.source + ": " + *error;
+      return false;
+    }
+    out->components.push_back(std::move(d));
+  }
+  return true;
+}
+
+json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
+  json doc;
+  doc["format"] = "float-diagnose";
+  doc["version"] = 1;
+  json findings = json::array();
+  json comps = json::object();
+  for (const auto& c : d.components) {
+    for (const auto& f : c.findings) {
+      json fj;
+      fj["component"] = c.component;
+      fj["cause"] = f.ambiguous ? "ambiguous: " + f.hypothesis.cause + "; or " + f.alternatives[0].cause : f.hypothesis.cause;
+      fj["family"] = FamilyName(f.hypothesis.family);
+      fj["hypothesis"] = f.hypothesis.id;
+      fj["variables"] = f.variables;
+      json terms = json::array();
+      for (const auto& t : f.hypothesis.terms) terms.push_back(FormatFactors(c.problem, t.factors));
+      fj["terms"] = terms;
+      fj["form"] = f.hypothesis.form;
+      fj["coef"] = f.coef;
+      fj["ambiguous"] = f.ambiguous;
+      json alts = json::array();
+      for (const auto& a : f.alternatives)
+        alts.push_back({{"hypothesis", a.id}, {"cause", a.cause}, {"family", FamilyName(a.family)}, {"variables", a.variables},
+                        {"form", a.form}, {"p_value", a.p_value}, {"delta_loglik", a.delta_loglik},
+                        {"correlation", a.correlation}});
+      fj["alternatives"] = alts;
+      if (f.ambiguous) fj["experiment"] = f.experiment;
+      fj["evidence"] = {{"test", "nested F-test against the re-fitted model and earlier findings" +
+                                     std::string(f.hypothesis.needs_control ? " plus the input control basis" : "")},
+                        {"f", f.f_stat}, {"p_value", f.p_value}, {"threshold", f.threshold},
+                        {"correction", "Bonferroni over " + std::to_string(f.hypotheses_tested) + " hypotheses, alpha " +
+                                           Fmt(opt.engine.alpha)},
+                        {"effect_rms", f.effect_rms}, {"noise", f.noise}};
+      fj["heldout"] = {{"rmse_before", f.rmse_before}, {"rmse_after", f.rmse_after}, {"r2_before", f.r2_before},
+                       {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", "contiguous in row (time) order"}};
+      findings.push_back(fj);
+    }
+    const auto& r = c.residuals;
+    json bins = json::object();
+    for (const auto& [name, bs] : r.bins) {
+      json a = json::array();
+      for (const auto& b : bs) a.push_back({{"lo", b.lo}, {"hi", b.hi}, {"n", b.n}, {"mean", b.mean}, {"se", b.se}});
+      bins[name] = a;
+    }
+    std::vector<std::string> notes = r.notes;
+    notes.insert(notes.end(), c.notes.begin(), c.notes.end());
+    comps[c.component] = {{"n", r.n},
+                          {"residuals", {{"bias", r.bias}, {"rmse", r.rmse}, {"r2", r.r2}, {"noise_floor", Num(r.noise_floor)},
+                                         {"noise_source", r.noise_source}, {"lag1_autocorrelation", r.lag1},
+                                         {"lag1_p", r.lag1_p}, {"durbin_watson", r.durbin_watson}, {"bins", bins}}},
+                          {"heldout_rmse_model_refit", c.heldout_rmse_model},
+                          {"heldout_rmse_extended", c.heldout_rmse_extended},
+                          {"findings", c.findings.size()},
+                          {"notes", notes}};
+  }
+  doc["findings"] = findings;
+  doc["components"] = comps;
+  doc["notes"] = d.notes;
+  doc["settings"] = {{"alpha", opt.engine.alpha}, {"folds", opt.engine.folds}, {"min_effect", opt.engine.min_effect},
+                     {"min_heldout_gain", opt.engine.min_heldout_gain}, {"max_findings", opt.engine.max_findings},
+                     {"control_degree", opt.engine.control_degree}, {"input_degree", opt.engine.dictionary.input_degree},
+                     {"time_column", opt.time_column}};
+  return doc;
+}
+
+std::string FormatDiagnosis(const BenchDiagnosis& d) {
+  std::string s;
+  for (const auto& c : d.components) {
+    const auto& r = c.residuals;
+    s += c.component + ": " + std::to_string(r.n) + " rows, residual RMSE " + Fmt(r.rmse) + " " + c.problem.unit +
+         ", bias " + Fmt(r.bias) + ", lag-1 autocorrelation " + Fmt(r.lag1, "%.3f") + ", noise floor " +
+         (std::isfinite(r.noise_floor) ? Fmt(r.noise_floor) : std::string("n/a")) + "\n";
+    for (const auto& n : r.notes) s += "  residuals: " + n + "\n";
+    if (c.findings.empty()) s += "  no significant finding\n";
+    for (const auto& f : c.findings) {
+      s += std::string("  FINDING") + (f.ambiguous ? " (ambiguous)" : "") + ": " + f.hypothesis.cause + "\n";
+      s += "    form " + f.hypothesis.form + ", p = " + Fmt(f.p_value, "%.2g") + " (threshold " + Fmt(f.threshold, "%.2g") +
+           "), effect " + Fmt(f.effect_rms) + " vs noise " + Fmt(f.noise) + "\n";
+      s += "    held out (time-blocked): RMSE " + Fmt(f.rmse_before) + " -> " + Fmt(f.rmse_after) + ", R^2 " +
+           Fmt(f.r2_before, "%.5f") + " -> " + Fmt(f.r2_after, "%.5f") + "\n";
+      for (const auto& a : f.alternatives)
+        s += "    equally plausible: " + a.cause + " (delta log-likelihood " + Fmt(a.delta_loglik, "%.2f") + ")\n";
+      if (f.ambiguous) s += "    to separate them: " + f.experiment + "\n";
+    }
+    for (const auto& n : c.notes) s += "  note: " + n + "\n";
+  }
+  for (const auto& n : d.notes) s += "note: " + n + "\n";
+  return s;
+}
+
+bool ExtendModel(const ModelFile& model, const BenchDiagnosis& d, const std::string& data_sha256, ModelFile* out,
+                 std::vector<std::string>* notes, std::string* error) {
+  *out = model;
+  json derived = model.extra.contains("derived_auxiliary") ? model.extra["derived_auxiliary"] : json::array();
+  json summary = json::array();
+  for (const auto& c : d.components) {
+    if (c.findings.empty()) continue;
+    const Problem& p = c.problem;
+    ModelFile trial = *out;
+    ComponentInfo& comp = trial.components.at(c.component);
+    std::vector<TermInfo> terms;
+    bool ok = true;
+    std::string why;
+    for (const auto& t : c.refit_model) {
+      TermInfo ti;
+      ti.coef = t.coef;
+      if (t.factors.size() > static_cast<size_t>(kMaxFactors)) ok = false, why = "a term has more than " + std::to_string(kMaxFactors) + " factors";
+      for (const auto& f : t.factors) {
+        if (!ok) break;
+        const std::string& name = p.names[f.var];
+        int idx = trial.index_of(name);
+        if (idx < 0) {
+          if (kNumInputs + trial.auxiliary.size() >= static_cast<size_t>(kMaxVars)) {
+            ok = false;
+            why = "more than " + std::to_string(kMaxVars - kNumInputs) + " auxiliary variables";
+            break;
+          }
+          VariableInfo v;
+          v.name = name;
+          v.unit = f.var < static_cast<int>(p.units.size()) ? p.units[f.var] : "";
+          v.seen_min = p.x.col(f.var).minCoeff();
+          v.seen_max = p.x.col(f.var).maxCoeff();
+          idx = trial.add_auxiliary(v);
+          for (const auto& dc : c.derived)
+            if (dc.name == name) derived.push_back({{"name", dc.name}, {"unit", dc.unit}, {"definition", dc.definition}});
+        }
+        if (f.pow > kMaxPower) ok = false, why = "a power above " + std::to_string(kMaxPower);
+        ti.monomial.var[ti.monomial.num_factors] = static_cast<uint8_t>(idx);
+        ti.monomial.pow[ti.monomial.num_factors] = static_cast<uint8_t>(f.pow);
+        ++ti.monomial.num_factors;
+      }
+      terms.push_back(ti);
+    }
+    if (terms.size() > static_cast<size_t>(kMaxTerms)) ok = false, why = "more than " + std::to_string(kMaxTerms) + " terms";
+    if (!ok) {
+      notes->push_back(c.component + ": findings not added to the model: the extension needs " + why +
+                       ", beyond what the runtime evaluates");
+      continue;
+    }
+    std::sort(terms.begin(), terms.end(), [](const TermInfo& a, const TermInfo& b) { return a.monomial < b.monomial; });
+    comp.terms = terms;
+    comp.r2 = c.r2_fit;
+    comp.rmse = c.rmse_fit;
+    comp.n = c.residuals.n;
+    comp.r2_adj = std::numeric_limits<double>::quiet_NaN();
+    comp.r2_cv = std::numeric_limits<double>::quiet_NaN();
+    comp.rmse_cv = c.heldout_rmse_extended;
+    json added = json::array();
+    for (const auto& f : c.findings) added.push_back({{"hypothesis", f.hypothesis.id}, {"cause", f.hypothesis.cause}});
+    comp.extra["diagnose"] = {{"findings", added},
+                              {"heldout_rmse_before", c.heldout_rmse_model},
+                              {"heldout_rmse_after", c.heldout_rmse_extended},
+                              {"rmse_cv_note", "rmse_cv here is the time-blocked held-out RMSE of the extended fit"}};
+    for (const auto& f : c.findings) summary.push_back(c.component + ": " + f.hypothesis.id);
+    *out = trial;
+  }
+  if (!derived.empty()) out->extra["derived_auxiliary"] = derived;
+  out->provenance["diagnose"] = {{"data_sha256", data_sha256}, {"date", UtcNow()}, {"tool_version", FLOAT_VERSION},
+                                 {"added", summary}};
+  // The result must be a model the runtime accepts: parse what we would write.
+  ModelFile check;
+  if (!ParseModelFile(SerializeModelFile(*out), "extended model", &check, error)) return false;
+  return true;
+}
+
+}  // namespace flt::diagnose

@@ -1,0 +1,444 @@
+#include "ident/diagnose/engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "ident/diagnose/stats.h"
+
+namespace flt::diagnose {
+
+namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string Fmt(double v, const char* f = "%.4g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+Eigen::VectorXd HypColumn(const Problem& p, const Hypothesis& h) {
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(p.x.rows());
+  for (const auto& t : h.terms) c += t.coef * TermColumn(p, t.factors);
+  return c;
+}
+
+Eigen::MatrixXd HCat(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  if (a.cols() == 0) return b;
+  if (b.cols() == 0) return a;
+  Eigen::MatrixXd m(a.rows(), a.cols() + b.cols());
+  m << a, b;
+  return m;
+}
+
+struct Heldout {
+  double rmse = 0, r2 = 0;
+};
+
+// K contiguous blocks in row order; each predicted from a fit on the others.
+Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds) {
+  const int n = static_cast<int>(y.size());
+  folds = std::max(2, std::min(folds, n / 4));
+  double sse = 0;
+  for (int k = 0; k < folds; ++k) {
+    const int lo = static_cast<int>(static_cast<long long>(n) * k / folds);
+    const int hi = static_cast<int>(static_cast<long long>(n) * (k + 1) / folds);
+    Eigen::MatrixXd Dt(n - (hi - lo), D.cols());
+    Eigen::VectorXd yt(n - (hi - lo));
+    for (int r = 0, i = 0; r < n; ++r)
+      if (r < lo || r >= hi) Dt.row(i) = D.row(r), yt[i++] = y[r];
+    const Eigen::VectorXd c = SolveLeastSquares(Dt, yt);
+    for (int r = lo; r < hi; ++r) {
+      const double pr = D.cols() ? D.row(r).dot(c) : 0.0;
+      sse += (y[r] - pr) * (y[r] - pr);
+    }
+  }
+  const double tss = (y.array() - y.mean()).square().sum();
+  return {std::sqrt(sse / n), tss > 0 ? 1.0 - sse / tss : 0.0};
+}
+
+struct Score {
+  int h = -1;
+  bool identifiable = false;
+  double drss = 0, rss1 = 0, f = 0, p = 1, effect = 0;
+};
+
+Score Test(const Projector& P, const Eigen::VectorXd& ry, double rss0, const Eigen::VectorXd& col, int n) {
+  Score s;
+  const Eigen::VectorXd rh = P.Residual(col);
+  const double centred = (col.array() - col.mean()).square().sum();
+  const double rr = rh.squaredNorm();
+  if (!(rr > 1e-9 * std::max(centred, 1e-300)) || rr <= 1e-300) return s;  // not separable from C
+  s.identifiable = true;
+  const double dot = rh.dot(ry);
+  s.drss = std::min(dot * dot / rr, rss0);
+  s.rss1 = std::max(rss0 - s.drss, 1e-300);
+  const int dof2 = n - P.rank() - 1;
+  if (dof2 < 1) return s;
+  s.f = s.drss / (s.rss1 / dof2);
+  s.p = FSurvival(s.f, 1.0, dof2);
+  s.effect = std::sqrt(s.drss / n);
+  return s;
+}
+
+// Which cause a hypothesis names: channels (aux/time) by their names, inputs by theirs.
+std::string CauseKey(const Problem& p, const Hypothesis& h) {
+  std::set<std::string> vs;
+  for (int v : h.vars) vs.insert(p.names[v]);
+  std::string group = (h.family == Family::kHigherOrder || h.family == Family::kCoupling) ? "input"
+                      : h.family == Family::kOrder                                        ? "order"
+                                                                                          : "channel";
+  std::string k = group + ":";
+  for (const auto& v : vs) {
+    bool is_input = std::find(p.inputs.begin(), p.inputs.end(), p.index_of_name(v)) != p.inputs.end();
+    if (group == "channel" && is_input) continue;
+    k += v + ",";
+  }
+  return k;
+}
+
+ResidualReport AnalyseResiduals(const Problem& p, const Eigen::VectorXd& r, const Options& opt) {
+  ResidualReport rep;
+  const int n = static_cast<int>(r.size());
+  rep.n = n;
+  rep.bias = r.mean();
+  rep.rmse = std::sqrt(r.squaredNorm() / std::max(n, 1));
+  const double tss = (p.y.array() - p.y.mean()).square().sum();
+  rep.r2 = tss > 0 ? 1.0 - r.squaredNorm() / tss : 0.0;
+  // Whiteness in row order.
+  const Eigen::VectorXd c = r.array() - rep.bias;
+  double num = 0, dw = 0;
+  for (int i = 1; i < n; ++i) {
+    num += c[i] * c[i - 1];
+    dw += (r[i] - r[i - 1]) * (r[i] - r[i - 1]);
+  }
+  const double den = c.squaredNorm();
+  rep.lag1 = den > 0 ? num / den : 0;
+  rep.lag1_p = NormalTwoSided(rep.lag1 * std::sqrt(double(n)));
+  rep.durbin_watson = r.squaredNorm() > 0 ? dw / r.squaredNorm() : 2;
+  if (rep.lag1_p < opt.alpha)
+    rep.notes.push_back("residuals are not white in row order: lag-1 autocorrelation " + Fmt(rep.lag1) +
+                        " (p = " + Fmt(rep.lag1_p, "%.2g") + "); something changes along the log");
+  // Noise floor from repeated setpoints (identical inputs).
+  std::map<std::vector<double>, std::vector<int>> groups;
+  for (int i = 0; i < n; ++i) {
+    std::vector<double> key;
+    for (int v : p.inputs) key.push_back(p.x(i, v));
+    groups[key].push_back(i);
+  }
+  double ss = 0;
+  int dof = 0;
+  for (const auto& [k, rows] : groups) {
+    if (rows.size() < 2) continue;
+    double m = 0;
+    for (int i : rows) m += p.y[i];
+    m /= rows.size();
+    for (int i : rows) ss += (p.y[i] - m) * (p.y[i] - m);
+    dof += static_cast<int>(rows.size()) - 1;
+  }
+  rep.noise_dof = dof;
+  if (dof >= 5) {
+    rep.noise_floor = std::sqrt(ss / dof);
+    rep.noise_source = "repeated setpoints (" + std::to_string(dof) + " degrees of freedom)";
+  } else {
+    rep.noise_floor = kNaN;
+    rep.noise_source = "not available: fewer than 5 repeated setpoints";
+  }
+  // Binned mean residual by every column and by row order.
+  std::vector<std::pair<std::string, Eigen::VectorXd>> cols;
+  for (int v : p.inputs) cols.push_back({p.names[v], p.x.col(v)});
+  for (int v : p.channels) cols.push_back({p.names[v], p.x.col(v)});
+  Eigen::VectorXd order(n);
+  for (int i = 0; i < n; ++i) order[i] = i;
+  cols.push_back({"row order", order});
+  const double sd = std::sqrt(den / std::max(n - 1, 1));
+  const int total_bins = static_cast<int>(cols.size()) * opt.bins;
+  // Bonferroni over all bins: |z| beyond the two-sided alpha / total_bins quantile.
+  double z = 2.0;
+  while (NormalTwoSided(z) > opt.alpha / std::max(total_bins, 1) && z < 10) z += 0.01;
+  for (const auto& [name, v] : cols) {
+    std::vector<int> idx(n);
+    for (int i = 0; i < n; ++i) idx[i] = i;
+    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] < v[b]; });
+    std::vector<ResidualBin> bins;
+    for (int b = 0; b < opt.bins; ++b) {
+      const int lo = n * b / opt.bins, hi = n * (b + 1) / opt.bins;
+      if (hi <= lo) continue;
+      ResidualBin bin;
+      bin.lo = v[idx[lo]];
+      bin.hi = v[idx[hi - 1]];
+      bin.n = hi - lo;
+      for (int i = lo; i < hi; ++i) bin.mean += r[idx[i]];
+      bin.mean /= bin.n;
+      bin.se = sd / std::sqrt(double(bin.n));
+      if (bin.se > 0 && std::abs(bin.mean - rep.bias) / bin.se > z)
+        rep.notes.push_back("residual mean " + Fmt(bin.mean) + " " + p.unit + " for " + name + " in [" + Fmt(bin.lo) +
+                            ", " + Fmt(bin.hi) + "] (" + Fmt((bin.mean - rep.bias) / bin.se, "%.1f") + " standard errors)");
+      bins.push_back(bin);
+    }
+    rep.bins.push_back({name, bins});
+  }
+  return rep;
+}
+
+std::string Experiment(const Problem& p, const Hypothesis& a, const Hypothesis& b, double corr) {
+  auto names = [&](const Hypothesis& h) {
+    std::string s;
+    std::set<std::string> seen;
+    for (int v : h.vars)
+      if (seen.insert(p.names[v]).second) s += (s.empty() ? "" : " and ") + p.names[v];
+    return s;
+  };
+  const std::string na = names(a), nb = names(b);
+  const bool a_time = std::find(a.vars.begin(), a.vars.end(), p.time) != a.vars.end() && p.time >= 0;
+  const bool b_time = std::find(b.vars.begin(), b.vars.end(), p.time) != b.vars.end() && p.time >= 0;
+  std::string s = "In this log " + na + " and " + nb + " move together (their features correlate at r = " +
+                  Fmt(corr, "%.3f") + " once the model is fitted), so the data cannot tell them apart. ";
+  if (a_time || b_time) {
+    const std::string other = a_time ? nb : na;
+    s += "Repeat a set of setpoints later in the session with " + other +
+         " changed by an independent step (e.g. a fresh battery or a bench supply set to several levels, in random "
+         "order), so that " + other + " and time no longer move together; then run diagnose on both logs together.";
+  } else {
+    s += "Record setpoints where " + na + " changes while " + nb + " is held constant (and the reverse), in random order.";
+  }
+  return s;
+}
+
+}  // namespace
+
+int Problem::index_of_name(const std::string& name) const {
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::string* error) {
+  *out = Diagnosis{};
+  out->component = problem.component;
+  out->problem = problem;
+  Problem& p = out->problem;
+  const int n = static_cast<int>(p.x.rows());
+  if (n < 10) {
+    *error = p.component + ": only " + std::to_string(n) + " rows; the diagnosis needs at least 10";
+    return false;
+  }
+  if (p.y.size() != n) {
+    *error = p.component + ": response and table differ in length";
+    return false;
+  }
+  const Eigen::VectorXd pred = Prediction(p);
+  out->residuals = AnalyseResiduals(p, p.y - pred, opt);
+
+  const std::vector<Hypothesis> hs = BuildDictionary(&p, opt.dictionary, &out->derived);
+  const int m = static_cast<int>(hs.size());
+  const double thr = opt.alpha / std::max(m, 1);
+  std::vector<Eigen::VectorXd> hcol(m);
+  for (int i = 0; i < m; ++i) hcol[i] = HypColumn(p, hs[i]);
+
+  // Base: the model's own terms, re-fitted (a constant if it has none and is not odd).
+  Eigen::MatrixXd B(n, 0);
+  for (const auto& t : p.model) B = HCat(B, TermColumn(p, t.factors));
+  if (B.cols() == 0 && p.odd < 0) B = Eigen::MatrixXd::Ones(n, 1);
+  Eigen::MatrixXd Pr(n, 0);
+  for (const auto& q : p.pruned) Pr = HCat(Pr, TermColumn(p, q));
+  // Control: all input monomials up to control_degree (fewer if the rows cannot carry them).
+  Eigen::MatrixXd Ctrl(n, 0);
+  for (int deg = opt.control_degree; deg >= 1; --deg) {
+    std::vector<int> varying;
+    for (int v : p.inputs)
+      if (p.x.col(v).maxCoeff() > p.x.col(v).minCoeff()) varying.push_back(v);
+    const auto monos = InputMonomials(varying, deg, p.odd);
+    if (static_cast<int>(monos.size()) + B.cols() > n / 2 && deg > 1) continue;
+    Ctrl.resize(n, 0);
+    if (p.odd < 0) Ctrl = Eigen::MatrixXd::Ones(n, 1);
+    for (const auto& f : monos) Ctrl = HCat(Ctrl, TermColumn(p, f));
+    if (deg < opt.control_degree)
+      out->notes.push_back("control basis reduced to degree " + std::to_string(deg) + " (only " + std::to_string(n) + " rows)");
+    break;
+  }
+
+  std::vector<int> accepted;
+  auto accepted_cols = [&](int skip) {
+    Eigen::MatrixXd A(n, 0);
+    for (int a : accepted)
+      if (a != skip) A = HCat(A, hcol[a]);
+    return A;
+  };
+  auto noise_now = [&](const Projector& Pc, double rss_c) {
+    if (std::isfinite(out->residuals.noise_floor)) return out->residuals.noise_floor;
+    if (std::isfinite(p.noise_sd) && p.noise_sd > 0) return p.noise_sd;
+    return std::sqrt(rss_c / std::max(n - Pc.rank(), 1));
+  };
+
+  for (int round = 0; round < opt.max_findings; ++round) {
+    const Eigen::MatrixXd Din = HCat(B, accepted_cols(-1));  // the model (held-out comparisons)
+    const Eigen::MatrixXd Dtest = HCat(Din, Pr);               // its family (tests)
+    const Eigen::MatrixXd Dctrl = HCat(Dtest, Ctrl);
+    const Projector Pin(Dtest), Pctrl(Dctrl);
+    const Eigen::VectorXd ryin = Pin.Residual(p.y), ryc = Pctrl.Residual(p.y);
+    const double rssin = ryin.squaredNorm(), rssc = ryc.squaredNorm();
+    const double noise = noise_now(Pctrl, rssc);
+    std::vector<Score> sc;
+    for (int i = 0; i < m; ++i) {
+      if (std::find(accepted.begin(), accepted.end(), i) != accepted.end()) continue;
+      Score s = hs[i].needs_control ? Test(Pctrl, ryc, rssc, hcol[i], n) : Test(Pin, ryin, rssin, hcol[i], n);
+      s.h = i;
+      if (s.identifiable) sc.push_back(s);
+    }
+    std::sort(sc.begin(), sc.end(), [](const Score& a, const Score& b) {
+      return a.p != b.p ? a.p < b.p : a.drss > b.drss;
+    });
+    const Heldout before = BlockedCv(Din, p.y, opt.folds);
+    int chosen = -1;
+    Heldout after;
+    int checked = 0;
+    for (size_t k = 0; k < sc.size() && checked < 5; ++k) {
+      const Score& s = sc[k];
+      if (s.p >= thr) break;
+      if (s.effect < opt.min_effect * noise) continue;
+      ++checked;
+      after = BlockedCv(HCat(Din, hcol[s.h]), p.y, opt.folds);
+      if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
+        chosen = static_cast<int>(k);
+        break;
+      }
+      out->notes.push_back(hs[s.h].id + ": significant (p = " + Fmt(s.p, "%.2g") + ") but no held-out gain (RMSE " +
+                           Fmt(before.rmse) + " -> " + Fmt(after.rmse) + "): not accepted");
+    }
+    if (chosen < 0) break;
+    const Score best = sc[chosen];
+    const Hypothesis& h = hs[best.h];
+    Finding f;
+    f.hypothesis = h;
+    {
+      std::set<std::string> seen;
+      for (int v : h.vars)
+        if (seen.insert(p.names[v]).second) f.variables.push_back(p.names[v]);
+    }
+    f.f_stat = best.f;
+    f.p_value = best.p;
+    f.threshold = thr;
+    f.hypotheses_tested = m;
+    f.effect_rms = best.effect;
+    f.noise = noise;
+    f.rmse_before = before.rmse;
+    f.rmse_after = after.rmse;
+    f.r2_before = before.r2;
+    f.r2_after = after.r2;
+    // Ambiguity: other causes that explain the residual about as well (same basis for both).
+    const std::string key = CauseKey(p, h);
+    std::set<std::string> alt_keys;  // one alternative per other cause (sc is sorted: the best one)
+    const Eigen::VectorXd rh = Pin.Residual(hcol[best.h]);
+    const double rss_h = std::max(rssin - std::pow(rh.dot(ryin), 2) / rh.squaredNorm(), 1e-300);
+    for (const Score& s : sc) {
+      if (s.h == best.h || s.p >= thr) continue;
+      const Hypothesis& o = hs[s.h];
+      if (CauseKey(p, o) == key) continue;
+      const Eigen::VectorXd ro = Pin.Residual(hcol[s.h]);
+      if (ro.squaredNorm() <= 1e-300) continue;
+      const double rss_o = std::max(rssin - std::pow(ro.dot(ryin), 2) / ro.squaredNorm(), 1e-300);
+      const double dll = 0.5 * n * std::log(rss_o / rss_h);
+      if (dll >= opt.ambiguity_log_ratio) continue;
+      // A distinct second effect would still add after the chosen one: then it is not an alternative.
+      const Projector Pboth(HCat(h.needs_control || o.needs_control ? Dctrl : Dtest, hcol[best.h]));
+      const Eigen::VectorXd ry2 = Pboth.Residual(p.y);
+      const Score again = Test(Pboth, ry2, ry2.squaredNorm(), hcol[s.h], n);
+      if (again.identifiable && again.p < thr) continue;
+      Alternative alt;
+      alt.id = o.id;
+      alt.cause = o.cause;
+      alt.form = o.form;
+      alt.family = o.family;
+      std::set<std::string> seen;
+      for (int v : o.vars)
+        if (seen.insert(p.names[v]).second) alt.variables.push_back(p.names[v]);
+      alt.p_value = s.p;
+      alt.delta_loglik = dll;
+      alt.correlation = std::abs(rh.dot(ro)) / std::sqrt(rh.squaredNorm() * ro.squaredNorm());
+      // Keep one alternative per other cause: the best-fitting one.
+      const std::string okey = CauseKey(p, o);
+      if (!alt_keys.insert(okey).second) continue;
+      if (f.alternatives.empty()) f.experiment = Experiment(p, h, o, alt.correlation);
+      f.alternatives.push_back(alt);
+    }
+    f.ambiguous = !f.alternatives.empty();
+    accepted.push_back(best.h);
+    out->findings.push_back(f);
+
+    // Re-test the earlier findings given the new one.
+    for (size_t k = 0; k + 1 < accepted.size();) {
+      const int a = accepted[k];
+      Eigen::MatrixXd D = HCat(HCat(B, accepted_cols(a)), Pr);
+      if (hs[a].needs_control) D = HCat(D, Ctrl);
+      const Projector P(D);
+      const Eigen::VectorXd ry = P.Residual(p.y);
+      const Score s = Test(P, ry, ry.squaredNorm(), hcol[a], n);
+      if (!s.identifiable || s.p >= thr) {
+        out->notes.push_back(hs[a].id + ": dropped after " + h.id + " was accepted (p = " + Fmt(s.p, "%.2g") + ")");
+        accepted.erase(accepted.begin() + static_cast<long>(k));
+        out->findings.erase(std::remove_if(out->findings.begin(), out->findings.end(),
+                                           [&](const Finding& x) { return x.hypothesis.id == hs[a].id; }),
+                            out->findings.end());
+        continue;
+      }
+      ++k;
+    }
+  }
+
+  // Pruned terms that the findings make significant again join the extension.
+  std::vector<int> readmit;
+  if (!accepted.empty() && !p.pruned.empty()) {
+    const double thr_p = opt.alpha / p.pruned.size();
+    for (size_t q = 0; q < p.pruned.size(); ++q) {
+      Eigen::MatrixXd D = HCat(B, accepted_cols(-1));
+      for (int k : readmit) D = HCat(D, Pr.col(k));
+      const Projector P(D);
+      const Eigen::VectorXd ry = P.Residual(p.y);
+      const Score s = Test(P, ry, ry.squaredNorm(), Pr.col(q), n);
+      if (s.identifiable && s.p < thr_p) {
+        readmit.push_back(static_cast<int>(q));
+        out->readmitted.push_back(FormatFactors(p, p.pruned[q]));
+        out->notes.push_back("pruned term " + FormatFactors(p, p.pruned[q]) + " is significant once the findings are "
+                             "accounted for (p = " + Fmt(s.p, "%.2g") + "): re-admitted into the extension");
+      }
+    }
+  }
+  // Final joint fit on all rows: the extension's coefficients.
+  Eigen::MatrixXd A = accepted_cols(-1);
+  for (int k : readmit) A = HCat(A, Pr.col(k));
+  const Eigen::MatrixXd D = HCat(B, A);
+  const Eigen::VectorXd coef = SolveLeastSquares(D, p.y);
+  const Eigen::VectorXd fit = D * coef;
+  out->rmse_fit = std::sqrt((p.y - fit).squaredNorm() / n);
+  const double tss = (p.y.array() - p.y.mean()).square().sum();
+  out->r2_fit = tss > 0 ? 1.0 - (p.y - fit).squaredNorm() / tss : 0.0;
+  int col = 0;
+  std::vector<Term> terms;
+  auto add = [&](const std::vector<Factor>& f, double c) {
+    for (auto& t : terms)
+      if (t.factors == f) {
+        t.coef += c;
+        return;
+      }
+    terms.push_back({f, c});
+  };
+  if (p.model.empty() && p.odd < 0) add({}, coef[col++]);
+  for (const auto& t : p.model) add(t.factors, coef[col++]);
+  for (int a : accepted) {
+    const double c = coef[col++];
+    for (auto& f : out->findings)
+      if (f.hypothesis.id == hs[a].id) f.coef = c;
+    for (const auto& t : hs[a].terms) add(t.factors, c * t.coef);
+  }
+  for (int k : readmit) add(p.pruned[k], coef[col++]);
+  out->refit_model = terms;
+  out->heldout_rmse_model = BlockedCv(B, p.y, opt.folds).rmse;
+  out->heldout_rmse_extended = BlockedCv(D, p.y, opt.folds).rmse;
+  return true;
+}
+
+}  // namespace flt::diagnose

@@ -1,0 +1,95 @@
+#pragma once
+// Diagnosis of one model component: where the model errs, which named hypothesis explains
+// it, and what that is worth on data not used to fit.
+//
+// Residual analysis: r = y - prediction; bias and RMSE; mean residual in quantile bins of
+// every input and channel, and in blocks of the row order (time); lag-1 autocorrelation and
+// the Durbin-Watson statistic in row order (are the residuals white?); the noise floor from
+// repeated setpoints (rows with identical inputs), when the log has them.
+//
+// Selection (greedy, with a guarantee): the model's own terms are re-fitted (base). Each round
+// tests every hypothesis of the dictionary against base + accepted findings (channel, time and
+// order hypotheses also against the input control basis, see dictionary.h) with a nested
+// F-test. The best one is accepted only if
+//   p < alpha / m               Bonferroni over the m hypotheses of the dictionary: when the
+//                               model is right and the noise white, P(any finding) <= alpha
+//   effect >= min_effect*noise  RMS of its fitted contribution, against the noise floor
+//   held-out gain               the RMSE on K time-blocked folds (contiguous in row order,
+//                               each predicted from the others) decreases by min_heldout_gain
+// After each acceptance every earlier finding is re-tested given the others and dropped if
+// no longer significant. Ambiguity: a hypothesis in other channels whose fit is about as
+// good (log-likelihood within ambiguity_log_ratio) is reported with the finding, the finding
+// is marked ambiguous, and the experiment that would separate them is stated.
+#include <string>
+#include <vector>
+
+#include "ident/diagnose/dictionary.h"
+#include "ident/diagnose/problem.h"
+
+namespace flt::diagnose {
+
+struct Options {
+  double alpha = 0.01;
+  int folds = 5;
+  double min_effect = 0.2;         // effect RMS / noise
+  double min_heldout_gain = 0.01;  // relative held-out RMSE decrease
+  int max_findings = 4;
+  int control_degree = 3;
+  double ambiguity_log_ratio = 3.0;  // ln-likelihood units (an evidence ratio of e^3 ~ 20)
+  int bins = 5;
+  DictionaryOptions dictionary;
+};
+
+struct ResidualBin {
+  double lo = 0, hi = 0;
+  int n = 0;
+  double mean = 0, se = 0;
+};
+struct ResidualReport {
+  int n = 0;
+  double bias = 0, rmse = 0, r2 = 0;
+  double noise_floor = 0;          // NaN: not available
+  int noise_dof = 0;               // degrees of freedom of the repeated-setpoint estimate
+  std::string noise_source;
+  double lag1 = 0, lag1_p = 1, durbin_watson = 2;
+  std::vector<std::pair<std::string, std::vector<ResidualBin>>> bins;  // by column; "row order" too
+  std::vector<std::string> notes;  // bins whose mean is significantly nonzero, etc.
+};
+
+struct Alternative {
+  std::string id, cause, form;
+  std::vector<std::string> variables;
+  Family family = Family::kHigherOrder;
+  double p_value = 1, delta_loglik = 0, correlation = 0;  // vs the chosen finding
+};
+
+struct Finding {
+  Hypothesis hypothesis;
+  std::vector<std::string> variables;  // names of the columns involved
+  double f_stat = 0, p_value = 1, threshold = 0;
+  int hypotheses_tested = 0;
+  double effect_rms = 0, noise = 0;
+  double coef = 0;  // of the added column, in the final joint fit
+  double rmse_before = 0, rmse_after = 0, r2_before = 0, r2_after = 0;  // held out
+  bool ambiguous = false;
+  std::vector<Alternative> alternatives;
+  std::string experiment;
+};
+
+struct Diagnosis {
+  std::string component;
+  ResidualReport residuals;
+  std::vector<Finding> findings;
+  std::vector<std::string> notes;
+  std::vector<DerivedColumn> derived;
+  Problem problem;  // with the derived columns appended
+  // Final joint fit (all rows): base terms' coefficients and the findings' coefficients.
+  std::vector<Term> refit_model;
+  std::vector<std::string> readmitted;  // pruned terms put back into the extension
+  double rmse_fit = 0, r2_fit = 0;
+  double heldout_rmse_model = 0, heldout_rmse_extended = 0;  // model re-fit vs model + findings
+};
+
+bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::string* error);
+
+}  // namespace flt::diagnose

@@ -1,0 +1,40 @@
+#include "ident/diagnose/problem.h"
+
+#include <cmath>
+
+namespace flt::diagnose {
+
+double EvalFactors(const Problem& p, const std::vector<Factor>& f, int r) {
+  double v = 1.0;
+  for (const auto& k : f) v *= std::pow(p.odd == k.var ? std::abs(p.x(r, k.var)) : p.x(r, k.var), k.pow);
+  return v;
+}
+
+Eigen::VectorXd TermColumn(const Problem& p, const std::vector<Factor>& f) {
+  const int n = static_cast<int>(p.x.rows());
+  Eigen::VectorXd c(n);
+  for (int r = 0; r < n; ++r) {
+    const double s = p.odd >= 0 && p.x(r, p.odd) < 0 ? -1.0 : 1.0;
+    c[r] = s * EvalFactors(p, f, r);
+  }
+  return c;
+}
+
+Eigen::VectorXd Prediction(const Problem& p) {
+  Eigen::VectorXd pred = Eigen::VectorXd::Zero(p.x.rows());
+  for (const auto& t : p.model) pred += t.coef * TermColumn(p, t.factors);
+  return pred;
+}
+
+std::string FormatFactors(const Problem& p, const std::vector<Factor>& f) {
+  if (f.empty()) return "1";
+  std::string s;
+  for (const auto& k : f) {
+    if (!s.empty()) s += "*";
+    s += p.names[k.var];
+    if (k.pow != 1) s += "^" + std::to_string(k.pow);
+  }
+  return s;
+}
+
+}  // namespace flt::diagnose

@@ -1,0 +1,57 @@
+#pragma once
+// What the diagnosis works on: one model component and the rows that observe it. Generic: a
+// table of named numeric columns (the model's inputs and any other logged channel), the
+// measured response, and the model's prediction given as its terms, so that the engine can
+// re-fit them and can express an extension in the same vocabulary. Nothing here knows the
+// FLOAT column names; ident/diagnose/bench_adapter.h builds problems from a bench log.
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace flt::diagnose {
+
+// A factor of a term: column `var` (index into Problem::names) to a power.
+struct Factor {
+  int var = 0;
+  int pow = 1;
+  bool operator==(const Factor& o) const { return var == o.var && pow == o.pow; }
+};
+// coef * prod(factors); no factor: the constant 1.
+struct Term {
+  std::vector<Factor> factors;  // sorted by var, one entry per variable
+  double coef = 0;
+};
+
+struct Problem {
+  std::string component;  // name used in messages and findings
+  std::string unit;       // of the response
+  std::vector<std::string> names;  // column names of x
+  std::vector<std::string> units;  // per column ("" unknown)
+  std::vector<std::string> words;  // per column: what it is, in plain words ("" = the name)
+  Eigen::MatrixXd x;               // rows in measurement order (that order is data)
+  Eigen::VectorXd y;               // measured response
+  std::vector<Term> model;         // the model's terms with the file's coefficients
+  // Terms the fit considered and pruned: part of the model's family. They enter every test's
+  // base (so a hypothesis is not credited for standing in for one), and the extension
+  // re-admits those that are significant once the findings are accounted for.
+  std::vector<std::vector<Factor>> pruned;
+  std::vector<int> inputs;         // columns the model is a function of
+  std::vector<int> channels;       // other logged channels: candidate causes
+  int time = -1;                   // time channel (s), or -1; drift hypotheses use it
+  int odd = -1;                    // model odd in this input: evaluated as sign(x)*P(|x|)
+  std::vector<int> line;           // source line of each row (messages), may be empty
+  double noise_sd = std::numeric_limits<double>::quiet_NaN();  // known sensor noise, if any
+
+  int index_of_name(const std::string& name) const;  // column index or -1
+};
+
+// Value of a product of factors in row r (odd symmetry applied by the caller).
+double EvalFactors(const Problem& p, const std::vector<Factor>& f, int r);
+// Column of a term over all rows, with the problem's odd symmetry (sign(x_odd) * P(|x_odd|)).
+Eigen::VectorXd TermColumn(const Problem& p, const std::vector<Factor>& f);
+// The model's prediction over all rows.
+Eigen::VectorXd Prediction(const Problem& p);
+std::string FormatFactors(const Problem& p, const std::vector<Factor>& f);
+
+}  // namespace flt::diagnose

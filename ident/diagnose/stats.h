@@ -1,0 +1,33 @@
+#pragma once
+// Small statistics used by the diagnosis: distribution tails for the nested tests and a
+// least-squares projector for "what is left of v once the columns of C are fitted".
+#include <Eigen/Core>
+#include <Eigen/QR>
+
+namespace flt::diagnose {
+
+// P(F > f) for an F(d1, d2) variable (regularized incomplete beta, continued fraction).
+double FSurvival(double f, double d1, double d2);
+// P(|Z| > |z|) for a standard normal Z.
+double NormalTwoSided(double z);
+
+// Orthogonal projection onto the column space of C (columns rescaled to unit RMS first, rank
+// decided by column-pivoted QR with a relative tolerance, so collinear columns are harmless).
+class Projector {
+ public:
+  Projector() = default;
+  explicit Projector(const Eigen::MatrixXd& C, double rel_tol = 1e-10);
+  int rank() const { return rank_; }
+  int rows() const { return static_cast<int>(Q_.rows()); }
+  // v minus its least-squares fit on C.
+  Eigen::MatrixXd Residual(const Eigen::MatrixXd& v) const;
+
+ private:
+  Eigen::MatrixXd Q_;  // n x rank, orthonormal
+  int rank_ = 0;
+};
+
+// Least-squares coefficients of y on C (minimum-norm for rank-deficient C), for prediction.
+Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorXd& y);
+
+}  // namespace flt::diagnose
