@@ -1,0 +1,100 @@
+#pragma once
+// Shared by the report tests: renders an HTML report in headless Chromium (one launch) with a
+// small probe script injected at the top of <head>; the probe collects errors (script errors,
+// console.error calls, failed resource loads, in capture phase) and, at the load event, counts
+// the figures and their drawn SVG elements and every resource the page fetched, and prints it
+// as one console line that Chromium logs to stderr. The screenshot is kept as an artefact.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tests/test_util.h"
+
+namespace flt::test {
+
+inline const char* kChromium = "/usr/bin/chromium";
+
+struct BrowserCheck {
+  bool ran = false;
+  std::string why;       // when !ran
+  nlohmann::json probe;  // {figures, svgs, empty, errors[], resources, title}
+  std::string log;       // Chromium's stderr
+};
+
+inline BrowserCheck RenderInChromium(const std::string& html_path, const std::string& png_path, int width, int height) {
+  BrowserCheck r;
+  TempDir tmp;
+  const std::string probe = R"JS(<script>
+window.__fltErrors = [];
+window.addEventListener('error', function (e) {
+  var t = e.target;
+  __fltErrors.push(t && t !== window ? 'resource failed: ' + (t.src || t.href || t.tagName) : String(e.message));
+}, true);
+(function () { var ce = console.error; console.error = function () {
+  __fltErrors.push(Array.prototype.join.call(arguments, ' ')); ce.apply(console, arguments); }; })();
+window.addEventListener('load', function () {
+  var figs = document.querySelectorAll('figure.plot');
+  var svgs = 0, empty = [];
+  figs.forEach(function (f, i) {
+    var s = f.querySelector('svg');
+    if (!s) { empty.push(i + 1); return; }
+    svgs++;
+    var box = s.getBoundingClientRect();
+    var drawn = s.querySelectorAll('g[id*="gnuplot_plot_"] path, g[id*="gnuplot_plot_"] use, ' +
+                                   'g[id*="gnuplot_plot_"] polygon, g[id*="gnuplot_plot_"] rect').length;
+    if (box.width < 100 || box.height < 60 || drawn === 0) empty.push(i + 1);
+  });
+  console.log('FLT_PROBE ' + JSON.stringify({figures: figs.length, svgs: svgs, empty: empty,
+      errors: __fltErrors, resources: performance.getEntriesByType('resource').length, title: document.title}));
+});
+</script>)JS";
+  std::string html = ReadFile(html_path);
+  const size_t head = html.find("<head>");
+  if (head == std::string::npos) {
+    r.why = "no <head> in " + html_path;
+    return r;
+  }
+  html.insert(head + 6, probe);
+  const std::string page = tmp.file("probe.html");
+  WriteFile(page, html);
+  const std::string profile = tmp.file("profile");
+  const std::string cmd = std::string("timeout 90 ") + kChromium +
+                          " --headless --no-sandbox --disable-gpu --disable-background-networking"
+                          " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
+                          " --enable-logging=stderr --v=0 --user-data-dir='" + profile + "' --window-size=" +
+                          std::to_string(width) + "," + std::to_string(height) + " --screenshot='" + png_path +
+                          "' 'file://" + page + "' 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) {
+    r.why = "cannot start chromium";
+    return r;
+  }
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.log.append(buf, n);
+  pclose(f);
+  const size_t p = r.log.find("FLT_PROBE ");
+  if (p == std::string::npos) {
+    r.why = "no probe output from chromium (timeout or crash); its log:\n" + r.log;
+    return r;
+  }
+  const size_t start = p + 10;
+  const size_t end = r.log.find("\", source:", start);
+  try {
+    r.probe = nlohmann::json::parse(r.log.substr(start, end == std::string::npos ? std::string::npos : end - start));
+  } catch (const std::exception& e) {
+    r.why = std::string("probe output is not JSON: ") + e.what();
+    return r;
+  }
+  r.ran = true;
+  return r;
+}
+
+// Where test artefacts (screenshots) are kept: <build dir>/test-artifacts.
+inline std::string ArtifactDir() {
+  const std::string d = std::string(FLOAT_BIN_DIR) + "/../test-artifacts";
+  std::string cmd = "mkdir -p '" + d + "'";
+  if (std::system(cmd.c_str()) != 0) return "/tmp";
+  return d;
+}
+
+}  // namespace flt::test
