@@ -38,7 +38,7 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
   cmd->add_option("log", a->log, "bench log (canonical CSV) the model is checked against")->required()->check(CLI::ExistingFile);
   cmd->add_option("--json", a->json_out, "write the findings here (JSON)");
   cmd->add_option("-o,--output", a->model_out, "write the extended model here (only components with findings change)");
-  cmd->add_option("--alpha", a->opt.engine.alpha, "family-wise false-discovery bound per component")->capture_default_str()->check(CLI::Range(1e-9, 0.5));
+  cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the log")->capture_default_str()->check(CLI::Range(1e-9, 0.5));
   cmd->add_option("--folds", a->opt.engine.folds, "time-blocked held-out folds")->capture_default_str()->check(CLI::Range(2, 20));
   cmd->add_option("--min-effect", a->opt.engine.min_effect, "minimum effect RMS as a share of the noise")->capture_default_str();
   cmd->add_option("--max-findings", a->opt.engine.max_findings, "per component")->capture_default_str()->check(CLI::Range(0, 10));

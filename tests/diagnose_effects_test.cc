@@ -36,13 +36,18 @@ Rates Measure(HiddenEffect e, double size) {
   return r;
 }
 
+// A finding with a wrong cause beside the right one is a false discovery in the other
+// hypotheses: the selection bounds its chance per log by alpha = 0.01, so over 20 seeds more
+// than one (probability 1.7 % at that bound) means the bound does not hold.
+constexpr int kMaxWrong = 1;
+
 void CheckKind(HiddenEffect e) {
   const Rates near = Measure(e, 1.0);
   EXPECT_GE(near.clean, (kSeeds * 95 + 99) / 100) << HiddenEffectName(e) << " at the noise level";
-  EXPECT_EQ(near.wrong, 0);
+  EXPECT_LE(near.wrong, kMaxWrong);
   const Rates weak = Measure(e, 0.5);
   EXPECT_GE(weak.detected, kSeeds / 2) << HiddenEffectName(e) << " at half the noise level";
-  EXPECT_EQ(weak.wrong, 0);
+  EXPECT_LE(weak.wrong, kMaxWrong);
 }
 
 TEST(DiagnoseEffects, BatterySagIsAGainInVbat) { CheckKind(HiddenEffect::kBatterySag); }

@@ -46,7 +46,8 @@ TEST(DiagnoseNull, PhysicalTruthBlamesNoDistractor) {
     std::string err;
     ASSERT_TRUE(Identify(log, "test", IdentifyOptions{}, &fit, &err)) << err;
     diagnose::BenchDiagnosis d;
-    ASSERT_TRUE(diagnose::DiagnoseBench(fit.model, log, diagnose::BenchOptions{}, &d, &err)) << err;
+    const diagnose::BenchOptions bo0;
+    ASSERT_TRUE(diagnose::DiagnoseBench(fit.model, log, bo0, &d, &err)) << err;
     for (const auto& c : d.components)
       for (const auto& f : c.findings) {
         const auto fam = f.hypothesis.family;
@@ -78,6 +79,7 @@ TEST(DiagnoseNull, OneBatteryDischargeIsAmbiguousBetweenVbatAndTime) {
     diagnose::BenchOptions bo;
     bo.only = {"Fz"};
     diagnose::BenchDiagnosis d;
+    const diagnose::BenchOptions bo0;
     ASSERT_TRUE(diagnose::DiagnoseBench(fit.model, log, bo, &d, &err)) << err;
     ASSERT_EQ(d.components.size(), 1u);
     const auto& fs = d.components[0].findings;

@@ -256,9 +256,12 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
   *out = BenchDiagnosis{};
   std::vector<Problem> problems;
   if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
+  // alpha bounds the chance of any false finding in the whole log: Bonferroni over components.
+  Options eo = opt.engine;
+  eo.alpha = opt.engine.alpha / problems.size();
   for (const auto& p : problems) {
     Diagnosis d;
-    if (!Diagnose(p, opt.engine, &d, error)) {
+    if (!Diagnose(p, eo, &d, error)) {
       *error = log.source + ": " + *error;
       return false;
     }
@@ -297,8 +300,9 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
       fj["evidence"] = {{"test", "nested F-test against the re-fitted model and earlier findings" +
                                      std::string(f.hypothesis.needs_control ? " plus the input control basis" : "")},
                         {"f", f.f_stat}, {"p_value", f.p_value}, {"threshold", f.threshold},
-                        {"correction", "Bonferroni over " + std::to_string(f.hypotheses_tested) + " hypotheses, alpha " +
-                                           Fmt(opt.engine.alpha)},
+                        {"correction", "Bonferroni over the " + std::to_string(f.hypotheses_tested) +
+                                           " hypotheses of the component and the " + std::to_string(d.components.size()) +
+                                           " components diagnosed, alpha " + Fmt(opt.engine.alpha) + " for the log"},
                         {"effect_rms", f.effect_rms}, {"noise", f.noise}};
       fj["heldout"] = {{"rmse_before", f.rmse_before}, {"rmse_after", f.rmse_after}, {"r2_before", f.r2_before},
                        {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", "contiguous in row (time) order"}};

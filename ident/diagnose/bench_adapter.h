@@ -20,7 +20,7 @@
 namespace flt::diagnose {
 
 struct BenchOptions {
-  Options engine;
+  Options engine;  // engine.alpha bounds false findings in the whole log (split over components)
   std::string time_column = "t";
   double split_tol = 1e-6;
   std::vector<std::string> only;  // components to diagnose (empty: all the log measures)
