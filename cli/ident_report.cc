@@ -31,12 +31,15 @@ static void AddReportCommand(CLI::App& app, int* status) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("model", a->model, "model file (JSON, from float-ident fit)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("log", a->log, "bench log to check the model against (canonical CSV)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("log", a->log, "bench log to check the model against (canonical CSV)")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", a->out, "HTML file to write")->capture_default_str();
   cmd->add_option("--findings", a->findings, "findings of float-ident diagnose --json")->check(CLI::ExistingFile);
   cmd->add_option("--hover-thrust", a->opt.envelope.hover_fz_n, "thrust at which the lateral force region is shown, N")
       ->capture_default_str();
-  cmd->add_option("--grid-levels", a->opt.envelope.levels, "grid points per input of the envelope (levels^6 evaluations)")
+  cmd->add_option("--grid-levels", a->opt.envelope.levels,
+                  "grid points per input of the envelope (levels^6 evaluations)")
       ->capture_default_str()
       ->check(CLI::Range(2, 15));
   cmd->add_option("--r2-accept", a->opt.r2_accept, "R^2 below which a component is flagged")->capture_default_str();

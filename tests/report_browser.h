@@ -60,9 +60,9 @@ window.addEventListener('load', function () {
   const std::string cmd = std::string("timeout 90 ") + kChromium +
                           " --headless --no-sandbox --disable-gpu --disable-background-networking"
                           " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
-                          " --enable-logging=stderr --v=0 --user-data-dir='" + profile + "' --window-size=" +
-                          std::to_string(width) + "," + std::to_string(height) + " --screenshot='" + png_path +
-                          "' 'file://" + page + "' 2>&1";
+                          " --enable-logging=stderr --v=0 --user-data-dir='" +
+                          profile + "' --window-size=" + std::to_string(width) + "," + std::to_string(height) +
+                          " --screenshot='" + png_path + "' 'file://" + page + "' 2>&1";
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) {
     r.why = "cannot start chromium";

@@ -136,7 +136,7 @@ TEST(ReportEnvelope, LinearModelHasTheHandDerivedEnvelope) {
     if (std::isfinite(v)) bal = std::max(bal, v);
   EXPECT_LE(bal, 4.8 + 1e-9);
   EXPECT_GE(bal, 4.8 - 0.69);
-  EXPECT_NEAR(bal, 4.8, 1e-6);  // the grid point theta1 = 28, theta2 = 40 (a root on the box edge)
+  EXPECT_NEAR(bal, 4.8, 1e-6);                   // the grid point theta1 = 28, theta2 = 40 (a root on the box edge)
   EXPECT_NEAR(env.hover_bal_fx_max, bal, 1e-9);  // Fz is independent of theta: every bin balances alike
 }
 
@@ -207,7 +207,8 @@ TEST(ReportHtml, InlinedFiguresHaveUniqueIdsAndResolvableReferences) {
 // in headless Chromium (one launch): every figure present and drawn, no error, nothing fetched
 // (self-contained). The screenshot is kept in <build>/test-artifacts/model-report.png.
 TEST(ReportModel, RendersInABrowserWithEveryFigureAndNoErrors) {
-  if (!test::FileExists(test::kChromium)) GTEST_SKIP() << "chromium not installed (Debian package chromium; scripts/setup.sh installs it)";
+  if (!test::FileExists(test::kChromium))
+    GTEST_SKIP() << "chromium not installed (Debian package chromium; scripts/setup.sh installs it)";
   test::TempDir tmp;
   // One finding in the diagnose format with the terms to refit, one with evidence arrays.
   test::WriteFile(tmp.file("findings.json"), R"({"format": "float-diagnose", "version": 1, "findings": [
@@ -231,6 +232,7 @@ TEST(ReportModel, RendersInABrowserWithEveryFigureAndNoErrors) {
                         "Diagnose findings", "stall of the upper surface", "Provenance", "sha256"})
     EXPECT_NE(html.find(s), std::string::npos) << s;
   const std::string png = test::ArtifactDir() + "/model-report.png";
+  test::WriteFile(test::ArtifactDir() + "/model-report.html", html);  // kept beside the screenshot
   const auto b = test::RenderInChromium(out, png, 1280, 2400);
   ASSERT_TRUE(b.ran) << b.why;
   EXPECT_EQ(b.probe["figures"].get<int>(), expected) << b.probe.dump();

@@ -164,8 +164,8 @@ bool ComputeEnvelope(const ModelFile& model, const EnvelopeOptions& opt, WrenchE
     for (double& x : *v)
       if (!std::isfinite(x)) x = nan;
   };
-  for (auto* v : {&out->fx_max, &out->fx_min, &out->fy_max, &out->fy_min, &out->lat_max, &out->bal_fx_max,
-                  &out->bal_fx_min})
+  for (auto* v :
+       {&out->fx_max, &out->fx_min, &out->fy_max, &out->fy_min, &out->lat_max, &out->bal_fx_max, &out->bal_fx_min})
     clean(v);
   for (int j = 0; j < 3; ++j) {
     clean(&out->t_min[j]);

@@ -18,26 +18,26 @@
 namespace flt::report {
 
 struct EnvelopeOptions {
-  int levels = 9;            // grid points per input
+  int levels = 9;  // grid points per input
   int fz_bins = 30;
   double hover_fz_n = 18.1;  // thrust at which the lateral region is shown, N
   double hover_band_n = 0.75;
-  int directions = 72;       // angular bins of the (Fx, Fy) region
+  int directions = 72;  // angular bins of the (Fx, Fy) region
 };
 
 struct WrenchEnvelope {
-  std::vector<std::string> box_names;           // inputs swept
-  std::vector<std::array<double, 2>> box;       // their ranges
-  std::vector<std::string> held;                // "vbat = 15.5 V" for held auxiliaries
+  std::vector<std::string> box_names;      // inputs swept
+  std::vector<std::array<double, 2>> box;  // their ranges
+  std::vector<std::string> held;           // "vbat = 15.5 V" for held auxiliaries
   long evaluations = 0;
-  std::array<double, 6> min{}, max{};           // over the whole grid, per wrench component
+  std::array<double, 6> min{}, max{};  // over the whole grid, per wrench component
   // Per Fz bin (bins with no sample hold NaN).
-  std::vector<double> fz;                       // bin centres, N
+  std::vector<double> fz;  // bin centres, N
   std::vector<double> fx_max, fx_min, fy_max, fy_min, lat_max;
   std::array<std::vector<double>, 3> t_min, t_max;  // Tx, Ty, Tz
   // At hover.
   int hover_count = 0;
-  std::vector<double> dir_deg, dir_radius;      // largest |F_lat| per direction, N
+  std::vector<double> dir_deg, dir_radius;  // largest |F_lat| per direction, N
   std::array<double, 6> hover_min{}, hover_max{};
   double hover_lat_max = 0;
   // Pure force along body x with the roll and pitch torques balanced (delta = 0, theta2 solved

@@ -191,11 +191,13 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
   metric("solve_mean_ms", "allocator solve time, mean [ms]", 3);
   metric("solve_max_ms", "allocator solve time, max [ms]", 3);
   if (sum.metrics.count("alloc_not_ok_share"))
-    rows.push_back({"steps where the allocator reported other than ok",
-                    Fixed(100 * sum.metrics["alloc_not_ok_share"], 1) + " %"});
+    rows.push_back(
+        {"steps where the allocator reported other than ok", Fixed(100 * sum.metrics["alloc_not_ok_share"], 1) + " %"});
   page.Table({"metric", "value"}, rows, {1});
-  page.Paragraph("Errors are the logged (true) state against the reference; attitude error is the rotation angle between "
-                 "the attitude and its reference. The control period is one row.");
+  page.Paragraph(
+      "Over the whole log (float-sim's own metrics may use an evaluation window of the scenario). Errors are "
+      "the logged (true) state against the reference; attitude error is the rotation angle between the "
+      "attitude and its reference. One row is one control step.");
 
   page.Section("Trajectory", "trajectory");
   page.BeginGrid(460);
@@ -214,6 +216,8 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     Plot p;
     p.title = "Altitude";
     p.xlabel = "t [s]";
+    p.xmin = t.front();
+    p.xmax = t.back();
     p.ylabel = "z [m]";
     p.key = "bottom right";
     if (has_ref) p.series.push_back(Line("reference", t, table.col("z_ref"), "#57606a", 2, 1.4));
@@ -225,12 +229,16 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     Plot p;
     p.title = "Position error";
     p.xlabel = "t [s]";
+    p.xmin = t.front();
+    p.xmax = t.back();
     p.ylabel = "error [mm]";
+    p.min_yspan = 1;
     p.key = "top right";
     p.zero_line = true;
     const char* names[3] = {"e_x", "e_y", "e_z"};
     for (int k = 0; k < 3; ++k) p.series.push_back(Line(names[k], t, e[k], kPalette[k], 0, k == 2 ? 2.2 : 1.4));
-    page.Figure(SinglePlot(p, 1100, 380), "Position error (flown minus reference) per axis; e_z is the altitude error.");
+    page.Figure(SinglePlot(p, 1100, 380),
+                "Position error (flown minus reference) per axis; e_z is the altitude error.");
   }
 
   if (has_q) {
@@ -240,7 +248,10 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     for (int k = 0; k < 3; ++k) {
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = std::string(names[k]) + " [deg]";
+      p.min_yspan = 1;
       p.key = "top right";
       if (has_qref) p.series.push_back(Line("reference", t, rpy_ref[k], "#57606a", 2, 1.4));
       p.series.push_back(Line("flown", t, rpy[k], kPalette[k], 0, 1.6));
@@ -249,7 +260,10 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     if (!att_err.empty()) {
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = "attitude error [deg]";
+      p.min_yspan = 0.5;
       p.key = "";
       p.series.push_back(Line("", t, att_err, "#1b1f24", 0, 1.4));
       panels.push_back(p);
@@ -269,6 +283,8 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
       if (!table.has(c)) continue;
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = std::string(kU[k]) + (k < 2 ? " [fraction]" : " [deg]");
       p.key = "top right";
       p.series.push_back(Line("command", t, table.col(c), kPalette[k % 6], 0, 1.4));
@@ -276,7 +292,8 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
       if (table.has(a)) p.series.push_back(Line("actuator", t, table.col(a), "#1b1f24", 2, 1.0));
       for (const double lim : {opt.u_min[k], opt.u_max[k]})
         if (std::isfinite(lim))
-          p.series.push_back(Line(lim == opt.u_min[k] ? "limits" : "", {t.front(), t.back()}, {lim, lim}, "#cf222e", 3, 1.6));
+          p.series.push_back(
+              Line(lim == opt.u_min[k] ? "limits" : "", {t.front(), t.back()}, {lim, lim}, "#cf222e", 3, 1.6));
       panels.push_back(p);
     }
     page.Figure(PanelGrid(panels, 2, 1100, 280, "Actuator commands against their limits"),
@@ -295,10 +312,14 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     if (solve) {
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = "solve time [ms]";
       p.key = "top right";
       p.ymin = 0;
-      p.series.push_back(Line("solve time", t, Scaled(*solve, 1e-3), "#1f5fa8", 0, 1.2));
+      Series pts = Line("solve time", t, Scaled(*solve, 1e-3), "#1f5fa8", 0, 0.3);
+      pts.kind = Series::kPoints;  // one point per step: noisy data reads better than a line
+      p.series.push_back(pts);
       p.labels.push_back("mean " + Fixed(sum.metrics["solve_mean_ms"], 3) + " ms, max " +
                          Fixed(sum.metrics["solve_max_ms"], 3) + " ms");
       p.key = "";
@@ -307,6 +328,8 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     if (status) {
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = "status code";
       p.key = "";
       p.ymin = -0.5;
@@ -329,12 +352,15 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     page.Section("L1 disturbance estimate", "sigma");
     Plot f, q;
     f.xlabel = q.xlabel = "t [s]";
+    f.xmin = q.xmin = t.front();
+    f.xmax = q.xmax = t.back();
     f.ylabel = "sigma_hat force [N]";
     q.ylabel = "sigma_hat torque [N*m]";
     f.key = q.key = "top right";
     f.zero_line = q.zero_line = true;
     for (int k = 0; k < 6; ++k)
-      (k < 3 ? f : q).series.push_back(Line(kW[k], t, table.col(std::string("sigma_") + kW[k]), kPalette[k % 3], 0, 1.5));
+      (k < 3 ? f : q)
+          .series.push_back(Line(kW[k], t, table.col(std::string("sigma_") + kW[k]), kPalette[k % 3], 0, 1.5));
     page.Figure(PanelGrid({f, q}, 2, 1100, 320, "sigma_hat, the L1 estimate of the lumped disturbance"),
                 "The L1 adaptive law's disturbance estimate sigma_hat, body frame (force and torque).");
   } else {
@@ -350,9 +376,12 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
         if (!table.has(rc) || !table.has(ac)) continue;
         Plot p;
         p.xlabel = "t [s]";
+        p.xmin = t.front();
+        p.xmax = t.back();
         p.ylabel = std::string(kW[k]) + (k < 3 ? " [N]" : " [N*m]");
         p.key = "top right";
-        p.series.push_back(Line(std::string(req) == "wc_" ? "requested w_c" : "requested w_d", t, table.col(rc), "#57606a", 0, 2.2));
+        p.series.push_back(
+            Line(std::string(req) == "wc_" ? "requested w_c" : "requested w_d", t, table.col(rc), "#57606a", 0, 2.2));
         p.series.push_back(Line("achieved", t, table.col(ac), kPalette[k % 6], 0, 1.2));
         panels.push_back(p);
       }
@@ -367,6 +396,8 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
       if (!table.has(c)) continue;
       Plot p;
       p.xlabel = "t [s]";
+      p.xmin = t.front();
+      p.xmax = t.back();
       p.ylabel = c;
       p.key = "";
       p.series.push_back(Line("", t, table.col(c), "#6f42c1", 0, 1.5));
@@ -384,12 +415,11 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     for (const auto& nt : sum.notes) page.Paragraph(nt);
   }
   page.Section("Provenance", "provenance");
-  page.Table({"item", "value"},
-             {{"flight log", (opt.log_path.empty() ? table.source : opt.log_path) +
-                                 (opt.log_sha256.empty() ? "" : "  sha256 " + opt.log_sha256)},
-              {"columns", std::to_string(table.names.size())},
-              {"generated", UtcNow() + " by float-sim " FLOAT_VERSION},
-              {"plotting engine", GnuplotVersion(opt.gnuplot)}});
+  page.Table({"item", "value"}, {{"flight log", (opt.log_path.empty() ? table.source : opt.log_path) +
+                                                    (opt.log_sha256.empty() ? "" : "  sha256 " + opt.log_sha256)},
+                                 {"columns", std::to_string(table.names.size())},
+                                 {"generated", UtcNow() + " by float-sim " FLOAT_VERSION},
+                                 {"plotting engine", GnuplotVersion(opt.gnuplot)}});
   sum.figures = page.num_figures();
   return page.Render(opt.gnuplot, html, error);
 }

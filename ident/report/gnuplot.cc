@@ -164,8 +164,8 @@ bool RenderSvgs(const std::vector<GnuplotFigure>& figures, const GnuplotOptions&
     else if (rc == 127 || rc == -1)
       *error = exe + ": cannot be started; " + kMissing;
     else
-      *error = "gnuplot failed (exit status " + std::to_string(rc) + ") on the generated figure script: " +
-               (err.size() > 2000 ? err.substr(err.size() - 2000) : err);
+      *error = "gnuplot failed (exit status " + std::to_string(rc) +
+               ") on the generated figure script: " + (err.size() > 2000 ? err.substr(err.size() - 2000) : err);
     return false;
   }
   for (size_t i = 0; i < figures.size(); ++i) {
@@ -197,7 +197,8 @@ std::string GpQuote(std::string_view text) {
   return s;
 }
 
-void AppendDatablock(std::string* script, const std::string& name, const std::vector<const std::vector<double>*>& cols) {
+void AppendDatablock(std::string* script, const std::string& name,
+                     const std::vector<const std::vector<double>*>& cols) {
   *script += "$" + name + " << EOD\n";
   const size_t n = cols.empty() ? 0 : cols[0]->size();
   for (size_t r = 0; r < n; ++r) {

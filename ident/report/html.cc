@@ -61,12 +61,23 @@ std::string Escape(std::string_view text) {
   s.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': s += "&amp;"; break;
-      case '<': s += "&lt;"; break;
-      case '>': s += "&gt;"; break;
-      case '"': s += "&quot;"; break;
-      case '\'': s += "&#39;"; break;
-      default: s += c;
+      case '&':
+        s += "&amp;";
+        break;
+      case '<':
+        s += "&lt;";
+        break;
+      case '>':
+        s += "&gt;";
+        break;
+      case '"':
+        s += "&quot;";
+        break;
+      case '\'':
+        s += "&#39;";
+        break;
+      default:
+        s += c;
     }
   }
   return s;
@@ -107,7 +118,8 @@ std::string InlineSvg(const std::string& svg, const std::string& id_prefix, cons
   // suffix so that ids stay unique (references point at gnuplot's symbols, defined once).
   std::map<std::string, int, std::less<>> defined;
   for (size_t i = 0; i < in.size();) {
-    if (in[i] == '#' || (in.compare(i, 3, "id=") == 0 && i > 0 && std::isspace(static_cast<unsigned char>(in[i - 1])))) {
+    if (in[i] == '#' ||
+        (in.compare(i, 3, "id=") == 0 && i > 0 && std::isspace(static_cast<unsigned char>(in[i - 1])))) {
       const bool def = in[i] != '#';
       const size_t name_at = def ? i + 4 : i + 1;
       if (def && (name_at > in.size() || (in[i + 3] != '\'' && in[i + 3] != '"'))) {
@@ -140,7 +152,8 @@ std::string InlineSvg(const std::string& svg, const std::string& id_prefix, cons
   return out;
 }
 
-HtmlPage::HtmlPage(std::string title, std::string subtitle) : title_(std::move(title)), subtitle_(std::move(subtitle)) {}
+HtmlPage::HtmlPage(std::string title, std::string subtitle)
+    : title_(std::move(title)), subtitle_(std::move(subtitle)) {}
 
 void HtmlPage::Section(const std::string& title, const std::string& anchor) {
   toc_.emplace_back(title, anchor);

@@ -207,8 +207,9 @@ void AddSummary(const ModelFile& model, const SampleSet& set, const ModelReportO
 
 void AddTerms(const ModelFile& model, HtmlPage* page) {
   page->Section("Kept and pruned terms", "terms");
-  page->Paragraph("Coefficients in physical units (throttle as a fraction, deflections in deg). t = coef / se; pruning "
-                  "removed the term of smallest |t| while that lowered BIC.");
+  page->Paragraph(
+      "Coefficients in physical units (throttle as a fraction, deflections in deg). t = coef / se; pruning "
+      "removed the term of smallest |t| while that lowered BIC.");
   const auto names = model.variable_names();
   std::vector<std::string> order;
   for (const char* n : {"Fz", "Tz", "Fx_upper", "Fx_lower"})
@@ -217,8 +218,8 @@ void AddTerms(const ModelFile& model, HtmlPage* page) {
     if (std::find(order.begin(), order.end(), name) == order.end()) order.push_back(name);
   for (const auto& name : order) {
     const ComponentInfo& c = model.components.at(name);
-    page->Subsection(name + (c.odd_in.empty() ? "" : " (odd in " + c.odd_in + ": evaluated as sign · P(|" + c.odd_in +
-                                                         "|))"));
+    page->Subsection(name +
+                     (c.odd_in.empty() ? "" : " (odd in " + c.odd_in + ": evaluated as sign · P(|" + c.odd_in + "|))"));
     std::vector<std::vector<std::string>> rows;
     for (const auto& t : c.terms)
       rows.push_back({FormatMonomial(t.monomial, names), Num(t.coef, 6), Num(t.se, 3),
@@ -291,10 +292,11 @@ void AddEnvelope(const ModelFile& model, const ModelReportOptions& opt, WrenchEn
   lat.series.back().width = 3;
   lat.ymin = 0;
   lat.key = "top left";
-  page->Figure(SinglePlot(lat, 620, 420),
-               "Largest lateral force the model reaches at each thrust (grid maximum per Fz bin), per direction; green: "
-               "pure Fx with the roll and pitch torques balanced (delta = 0, theta2 solved for Ty = 0), the force the "
-               "vehicle can push without tilting.");
+  page->Figure(
+      SinglePlot(lat, 620, 420),
+      "Largest lateral force the model reaches at each thrust (grid maximum per Fz bin), per direction; green: "
+      "pure Fx with the roll and pitch torques balanced (delta = 0, theta2 solved for Ty = 0), the force the "
+      "vehicle can push without tilting.");
   Plot tq;
   tq.title = "Torque range against thrust";
   tq.xlabel = "Fz [N]";
@@ -337,13 +339,15 @@ void AddEnvelope(const ModelFile& model, const ModelReportOptions& opt, WrenchEn
   const char* wn[6] = {"Fx [N]", "Fy [N]", "Fz [N]", "Tx [N*m]", "Ty [N*m]", "Tz [N*m]"};
   std::vector<std::vector<std::string>> rows;
   for (int j = 0; j < 6; ++j)
-    rows.push_back({wn[j], Num(env->min[j], 4), Num(env->max[j], 4), Num(env->hover_min[j], 4), Num(env->hover_max[j], 4)});
+    rows.push_back(
+        {wn[j], Num(env->min[j], 4), Num(env->max[j], 4), Num(env->hover_min[j], 4), Num(env->hover_max[j], 4)});
   rows.push_back({"|(Fx, Fy)| [N]", "0", Num(FiniteMax(env->lat_max), 4), "0", Num(env->hover_lat_max, 4)});
-  rows.push_back({"Fx with Tx = Ty = 0 [N]", Num(-FiniteMax(env->bal_fx_min, -1), 4), Num(FiniteMax(env->bal_fx_max), 4),
-                  Num(env->hover_bal_fx_min, 4), Num(env->hover_bal_fx_max, 4)});
-  page->Table({"wrench component", "min (whole box)", "max (whole box)",
-               "min at Fz " + Num(opt.envelope.hover_fz_n, 3) + " N", "max at Fz " + Num(opt.envelope.hover_fz_n, 3) + " N"},
-              rows, {1, 2, 3, 4});
+  rows.push_back({"Fx with Tx = Ty = 0 [N]", Num(-FiniteMax(env->bal_fx_min, -1), 4),
+                  Num(FiniteMax(env->bal_fx_max), 4), Num(env->hover_bal_fx_min, 4), Num(env->hover_bal_fx_max, 4)});
+  page->Table(
+      {"wrench component", "min (whole box)", "max (whole box)", "min at Fz " + Num(opt.envelope.hover_fz_n, 3) + " N",
+       "max at Fz " + Num(opt.envelope.hover_fz_n, 3) + " N"},
+      rows, {1, 2, 3, 4});
   if (env->hover_count == 0)
     page->Note("No grid point reaches Fz = " + Num(opt.envelope.hover_fz_n, 3) + " N within the input box.");
 }
@@ -363,8 +367,8 @@ void AddFindingDetails(const Finding& f, HtmlPage* page) {
       if (k.rfind("rmse_", 0) != 0 && k.rfind("r2_", 0) != 0) rows.push_back({"held-out: " + k, scalar(v)});
   if (f.raw.contains("alternatives") && f.raw["alternatives"].is_array())
     for (const auto& a : f.raw["alternatives"])
-      rows.push_back({"alternative", a.is_object() ? a.value("cause", a.dump()) + " (" + a.value("hypothesis", "") + ")"
-                                                   : scalar(a)});
+      rows.push_back({"alternative",
+                      a.is_object() ? a.value("cause", a.dump()) + " (" + a.value("hypothesis", "") + ")" : scalar(a)});
   if (!rows.empty()) page->Table({"detail", "value"}, rows);
 }
 
@@ -418,23 +422,26 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
   AddSummary(model, set, opt, &page);
 
   page.Section("Measured against predicted", "scatter");
-  page.Paragraph("Each point is one steady-state sample (for the upper and lower lateral forces: one reversed pair of "
-                 "the differential split). Points on the dashed identity line are predicted exactly.");
+  page.Paragraph(
+      "Each point is one steady-state sample (for the upper and lower lateral forces: one reversed pair of "
+      "the differential split). Points on the dashed identity line are predicted exactly.");
   page.BeginGrid(560);
-  for (const auto& s : set.components) page.Figure(SinglePlot(ScatterPlot(s), 470, 440), s.name + ": " + s.source + ".");
+  for (const auto& s : set.components)
+    page.Figure(SinglePlot(ScatterPlot(s), 470, 440), s.name + ": " + s.source + ".");
   page.EndGrid();
 
   page.Section("Residual distributions", "histograms");
   page.BeginGrid(380);
   for (const auto& s : set.components)
     page.Figure(SinglePlot(HistogramPlot(s), 440, 300),
-                s.name + ": residual histogram against the normal density of the same RMSE (" + Num(s.rmse(), 3) +
-                    " " + s.unit + ").");
+                s.name + ": residual histogram against the normal density of the same RMSE (" + Num(s.rmse(), 3) + " " +
+                    s.unit + ").");
   page.EndGrid();
 
   page.Section("Residuals against inputs, auxiliary channels and row order", "residuals");
-  page.Paragraph("A trend in the binned means (orange) against a variable is what a missing term in that variable looks "
-                 "like; a trend against row order is drift during the measurement (rows are in measurement order).");
+  page.Paragraph(
+      "A trend in the binned means (orange) against a variable is what a missing term in that variable looks "
+      "like; a trend against row order is drift during the measurement (rows are in measurement order).");
   for (const auto& s : set.components) {
     const std::vector<double> r = s.residuals();
     std::vector<Plot> panels;
@@ -447,8 +454,9 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
     }
     panels.push_back(ResidualPanel("row order", "", s.order, r, s.unit));
     page.Figure(PanelGrid(panels, 4, 1100, 230, s.name + " residual against each channel"),
-                s.name + ": residual (measured - predicted) against each channel of the log; orange: means of 12 bins "
-                         "of equal count.");
+                s.name +
+                    ": residual (measured - predicted) against each channel of the log; orange: means of 12 bins "
+                    "of equal count.");
   }
 
   AddTerms(model, &page);
@@ -465,8 +473,8 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
       std::string vars, terms;
       for (const auto& v : f.variables) vars += (vars.empty() ? "" : ", ") + v;
       for (const auto& t : f.terms) terms += (terms.empty() ? "" : ", ") + t;
-      const double gain = std::isfinite(f.rmse_before) && f.rmse_before > 0 ? 100.0 * (1 - f.rmse_after / f.rmse_before)
-                                                                            : NAN;
+      const double gain =
+          std::isfinite(f.rmse_before) && f.rmse_before > 0 ? 100.0 * (1 - f.rmse_after / f.rmse_before) : NAN;
       page.Table({"component", "variables", "terms added", "held-out RMSE before", "after", "RMSE reduction",
                   "held-out R² before", "after"},
                  {{f.component, vars, terms, Num(f.rmse_before, 4), Num(f.rmse_after, 4),
@@ -492,8 +500,10 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
         p.title = f.component + ": residual against " + f.evidence_variable;
         p.xlabel = WithUnit(f.evidence_variable, VarUnit(model, f.evidence_variable));
         p.series.push_back(scatter("before", f.evidence_x, f.evidence_before, kMeasuredColor));
-        if (!f.evidence_after.empty()) p.series.push_back(scatter("after", f.evidence_x, f.evidence_after, kAfterColor));
-        caption = "Evidence from the findings file: residual against " + f.evidence_variable + " before and after the extension.";
+        if (!f.evidence_after.empty())
+          p.series.push_back(scatter("after", f.evidence_x, f.evidence_after, kAfterColor));
+        caption = "Evidence from the findings file: residual against " + f.evidence_variable +
+                  " before and after the extension.";
       } else {
         const ComponentSamples* s = nullptr;
         for (const auto& c : set.components)
@@ -505,8 +515,9 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
             break;
           }
         if (!s || var.empty()) {
-          page.Note("No evidence plot: " + std::string(!s ? "the component is not checked on this log"
-                                                          : "none of the finding's variables is a column of this log") +
+          page.Note("No evidence plot: " +
+                    std::string(!s ? "the component is not checked on this log"
+                                   : "none of the finding's variables is a column of this log") +
                     ", and the findings file carries no \"evidence\".");
           continue;
         }
@@ -518,7 +529,8 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
         std::string err;
         if (c && !f.terms.empty() && RefitResiduals(*s, ModelTerms(model, *c), f.terms, &after, &err)) {
           p.series.push_back(scatter("after", *s->var(var), after, kAfterColor));
-          caption = "Residual against " + var + ": before (the model) and after (the model's kept terms plus the "
+          caption = "Residual against " + var +
+                    ": before (the model) and after (the model's kept terms plus the "
                     "finding's terms refitted on this log; in-sample, the held-out figures above are diagnose's).";
         } else {
           caption = "Residual against " + var + " before the extension" +
@@ -531,7 +543,8 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
 
   page.Section("Provenance", "provenance");
   std::vector<std::vector<std::string>> prov;
-  prov.push_back({"report: model file", opt.model_path + (opt.model_sha256.empty() ? "" : "  sha256 " + opt.model_sha256)});
+  prov.push_back(
+      {"report: model file", opt.model_path + (opt.model_sha256.empty() ? "" : "  sha256 " + opt.model_sha256)});
   prov.push_back({"report: data file", (opt.data_path.empty() ? log.source : opt.data_path) +
                                            (opt.data_sha256.empty() ? "" : "  sha256 " + opt.data_sha256)});
   const std::string fit_sha = model.provenance.value("data_sha256", "");
@@ -544,7 +557,8 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
   const std::string gv = GnuplotVersion(opt.gnuplot);
   prov.push_back({"report: plotting engine", gv.empty() ? opt.gnuplot.executable : gv});
   FlattenJson("model", model.provenance, &prov);
-  prov.push_back({"model: geometry", "z_upper " + Num(model.z_upper_m, 4) + " m, z_lower " + Num(model.z_lower_m, 4) + " m"});
+  prov.push_back(
+      {"model: geometry", "z_upper " + Num(model.z_upper_m, 4) + " m, z_lower " + Num(model.z_lower_m, 4) + " m"});
   page.Table({"item", "value"}, prov);
 
   sum.figures = page.num_figures();

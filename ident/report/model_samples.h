@@ -18,19 +18,19 @@
 namespace flt::report {
 
 struct ComponentSamples {
-  std::string name;       // component ("Fz", "Fx_upper", "Fx (composed)")
+  std::string name;  // component ("Fz", "Fx_upper", "Fx (composed)")
   std::string unit;
-  std::string source;     // where the samples come from, in words
+  std::string source;  // where the samples come from, in words
   std::vector<double> measured, predicted;
-  std::vector<double> order;                // log row index (split pairs: the + row)
-  std::vector<std::string> var_names;       // inputs present, then auxiliary channels
-  std::vector<std::vector<double>> vars;    // [variable][sample]
+  std::vector<double> order;              // log row index (split pairs: the + row)
+  std::vector<std::string> var_names;     // inputs present, then auxiliary channels
+  std::vector<std::vector<double>> vars;  // [variable][sample]
 
   size_t n() const { return measured.size(); }
   double residual(size_t i) const { return measured[i] - predicted[i]; }
   std::vector<double> residuals() const;
   const std::vector<double>* var(const std::string& name) const;  // nullptr if absent
-  double r2() const;    // 1 - RSS/TSS on these samples
+  double r2() const;                                              // 1 - RSS/TSS on these samples
   double rmse() const;
 };
 

@@ -17,10 +17,17 @@ bool HasFinite(const Series& s) {
 }
 
 std::string Range(double lo, double hi) {
+  // "*" autoscales; an empty bound would keep the previous panel's limit in a multiplot.
   std::string s = "[";
-  if (std::isfinite(lo)) AppendNumber(&s, lo);
+  if (std::isfinite(lo))
+    AppendNumber(&s, lo);
+  else
+    s += "*";
   s += ":";
-  if (std::isfinite(hi)) AppendNumber(&s, hi);
+  if (std::isfinite(hi))
+    AppendNumber(&s, hi);
+  else
+    s += "*";
   return s + "]";
 }
 
@@ -68,7 +75,36 @@ std::string Tics(const char* axis, const Plot& p, bool x) {
   return s + "\n";
 }
 
-std::string Commands(const Plot& p, const std::string& prefix) {
+// The y range of the data (finite points only).
+void YSpan(const Plot& p, double* lo, double* hi) {
+  *lo = INFINITY;
+  *hi = -INFINITY;
+  for (const auto& se : p.series)
+    for (size_t i = 0; i < se.x.size() && i < se.y.size(); ++i)
+      if (std::isfinite(se.x[i]) && std::isfinite(se.y[i])) {
+        *lo = std::min(*lo, se.y[i]);
+        *hi = std::max(*hi, se.y[i]);
+        if (se.kind == Series::kBand && i < se.y2.size() && std::isfinite(se.y2[i])) {
+          *lo = std::min(*lo, se.y2[i]);
+          *hi = std::max(*hi, se.y2[i]);
+        }
+      }
+}
+
+std::string Commands(const Plot& in, const std::string& prefix) {
+  Plot p = in;
+  if (!std::isfinite(p.ymin) && !std::isfinite(p.ymax)) {
+    double lo, hi;
+    YSpan(p, &lo, &hi);
+    if (std::isfinite(lo)) {
+      const double span = std::max(p.min_yspan, 1e-9 * (std::abs(lo) + std::abs(hi) + 1e-30));
+      if (hi - lo < span) {
+        const double mid = 0.5 * (lo + hi);
+        p.ymin = mid - 0.5 * span;
+        p.ymax = mid + 0.5 * span;
+      }
+    }
+  }
   std::string s;
   s += "set title " + GpQuote(p.title) + " font ',13'\n";
   s += Tics("x", p, true) + Tics("y", p, false);
@@ -90,12 +126,24 @@ std::string Commands(const Plot& p, const std::string& prefix) {
     char lw[32];
     std::snprintf(lw, sizeof lw, "%.3g", se.width);
     switch (se.kind) {
-      case Series::kPoints: part += " using 1:2 with points pt 7 ps " + std::string(lw) + lc; break;
-      case Series::kLines: part += " using 1:2 with lines lw " + std::string(lw) + lc; break;
-      case Series::kLinesPoints: part += " using 1:2 with linespoints pt 7 ps 0.5 lw " + std::string(lw) + lc; break;
-      case Series::kSteps: part += " using 1:2 with steps lw " + std::string(lw) + lc; break;
-      case Series::kBoxes: part += " using 1:2 with boxes fs solid 0.55 border lc rgb '#ffffff'" + lc; break;
-      case Series::kBand: part += " using 1:2:3 with filledcurves fs transparent solid 0.25 noborder" + lc; break;
+      case Series::kPoints:
+        part += " using 1:2 with points pt 7 ps " + std::string(lw) + lc;
+        break;
+      case Series::kLines:
+        part += " using 1:2 with lines lw " + std::string(lw) + lc;
+        break;
+      case Series::kLinesPoints:
+        part += " using 1:2 with linespoints pt 7 ps 0.5 lw " + std::string(lw) + lc;
+        break;
+      case Series::kSteps:
+        part += " using 1:2 with steps lw " + std::string(lw) + lc;
+        break;
+      case Series::kBoxes:
+        part += " using 1:2 with boxes fs solid 0.55 border lc rgb '#ffffff'" + lc;
+        break;
+      case Series::kBand:
+        part += " using 1:2:3 with filledcurves fs transparent solid 0.25 noborder" + lc;
+        break;
     }
     if (se.dash > 0 && se.kind != Series::kPoints) part += " dt " + std::to_string(se.dash);
     part += se.title.empty() ? " notitle" : " title " + GpQuote(se.title);

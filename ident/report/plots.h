@@ -18,8 +18,8 @@ struct Series {
   std::vector<double> x, y;
   std::vector<double> y2;  // kBand: the band is between y and y2
   std::string color = "#1f5fa8";
-  double width = 1.5;     // line width, or point size for kPoints
-  int dash = 0;           // 0 solid, else gnuplot dash type
+  double width = 1.5;  // line width, or point size for kPoints
+  int dash = 0;        // 0 solid, else gnuplot dash type
 };
 
 struct Plot {
@@ -27,12 +27,15 @@ struct Plot {
   std::vector<Series> series;
   double xmin = std::numeric_limits<double>::quiet_NaN(), xmax = std::numeric_limits<double>::quiet_NaN();
   double ymin = std::numeric_limits<double>::quiet_NaN(), ymax = std::numeric_limits<double>::quiet_NaN();
-  std::string key = "top left";  // gnuplot key position, "" = no key
-  bool square = false;           // equal scales (size ratio -1)
-  bool zero_line = false;        // a thin horizontal line at y = 0
-  std::vector<std::string> labels;  // text shown at the top right inside the plot, one per line
-  bool labels_left = false;         // ... or at the top left
-  int max_xtics = 7, max_ytics = 7; // about this many tick marks (nice steps)
+  std::string key = "top left";      // gnuplot key position, "" = no key
+  bool square = false;               // equal scales (size ratio -1)
+  bool zero_line = false;            // a thin horizontal line at y = 0
+  std::vector<std::string> labels;   // text shown at the top right inside the plot, one per line
+  bool labels_left = false;          // ... or at the top left
+  int max_xtics = 7, max_ytics = 7;  // about this many tick marks (nice steps)
+  // Smallest y range shown (around the data's middle) so that a flat signal is drawn flat
+  // instead of magnifying rounding noise; 0 = only a relative floor of 1e-9.
+  double min_yspan = 0;
 };
 
 GnuplotFigure SinglePlot(const Plot& p, int width_px, int height_px);
