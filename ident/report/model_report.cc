@@ -6,9 +6,14 @@
 #include <ctime>
 
 #include "ident/report/html.h"
+#include "ident/report/model_report_internal.h"
 #include "ident/report/plots.h"
 
 namespace flt::report {
+
+using internal::ModelTerms;
+using internal::VarUnit;
+using internal::WithUnit;
 
 namespace {
 
@@ -23,34 +28,9 @@ std::string UtcNow() {
   return b;
 }
 
-std::string WithUnit(const std::string& what, const std::string& unit) {
-  if (unit.empty() || unit == "1") return what;
-  return what + " [" + unit + "]";
-}
-
-std::string VarUnit(const ModelFile& model, const std::string& name) {
-  for (const auto& v : model.inputs)
-    if (v.name == name) return v.unit;
-  for (const auto& v : model.auxiliary)
-    if (v.name == name) return v.unit;
-  if (name == "eta1" || name == "eta2") return "1";
-  if (name.rfind("theta", 0) == 0 || name.rfind("delta", 0) == 0) return "deg";
-  if (name == "t") return "s";
-  if (name == "vbat") return "V";
-  if (name == "temp") return "degC";
-  return "";
-}
-
 const ComponentInfo* Fitted(const ModelFile& model, const std::string& name) {
   auto it = model.components.find(name);
   return it == model.components.end() ? nullptr : &it->second;
-}
-
-std::vector<std::string> ModelTerms(const ModelFile& model, const ComponentInfo& c) {
-  std::vector<std::string> t;
-  const auto names = model.variable_names();
-  for (const auto& term : c.terms) t.push_back(FormatMonomial(term.monomial, names));
-  return t;
 }
 
 Plot ScatterPlot(const ComponentSamples& s) {
@@ -352,26 +332,6 @@ void AddEnvelope(const ModelFile& model, const ModelReportOptions& opt, WrenchEn
     page->Note("No grid point reaches Fz = " + Num(opt.envelope.hover_fz_n, 3) + " N within the input box.");
 }
 
-// What else diagnose says about a finding (hypothesis, test statistics, alternatives), shown as
-// it is in the file so that no field is lost on the way to the reader.
-void AddFindingDetails(const Finding& f, HtmlPage* page) {
-  std::vector<std::vector<std::string>> rows;
-  auto scalar = [](const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
-  for (const char* k : {"family", "hypothesis", "form", "coef", "ambiguous", "experiment"})
-    if (f.raw.contains(k)) rows.push_back({k, scalar(f.raw[k])});
-  if (f.raw.contains("evidence") && f.raw["evidence"].is_object())
-    for (const auto& [k, v] : f.raw["evidence"].items())
-      if (!v.is_array() && !v.is_object()) rows.push_back({"evidence: " + k, scalar(v)});
-  if (f.raw.contains("heldout") && f.raw["heldout"].is_object())
-    for (const auto& [k, v] : f.raw["heldout"].items())
-      if (k.rfind("rmse_", 0) != 0 && k.rfind("r2_", 0) != 0) rows.push_back({"held-out: " + k, scalar(v)});
-  if (f.raw.contains("alternatives") && f.raw["alternatives"].is_array())
-    for (const auto& a : f.raw["alternatives"])
-      rows.push_back({"alternative",
-                      a.is_object() ? a.value("cause", a.dump()) + " (" + a.value("hypothesis", "") + ")" : scalar(a)});
-  if (!rows.empty()) page->Table({"detail", "value"}, rows);
-}
-
 void FlattenJson(const std::string& prefix, const nlohmann::json& j, std::vector<std::vector<std::string>>* rows) {
   if (j.is_object()) {
     for (const auto& [k, v] : j.items()) FlattenJson(prefix.empty() ? k : prefix + "." + k, v, rows);
@@ -381,6 +341,35 @@ void FlattenJson(const std::string& prefix, const nlohmann::json& j, std::vector
 }
 
 }  // namespace
+
+namespace internal {
+
+std::string WithUnit(const std::string& what, const std::string& unit) {
+  if (unit.empty() || unit == "1") return what;
+  return what + " [" + unit + "]";
+}
+
+std::string VarUnit(const ModelFile& model, const std::string& name) {
+  for (const auto& v : model.inputs)
+    if (v.name == name) return v.unit;
+  for (const auto& v : model.auxiliary)
+    if (v.name == name) return v.unit;
+  if (name == "eta1" || name == "eta2") return "1";
+  if (name.rfind("theta", 0) == 0 || name.rfind("delta", 0) == 0) return "deg";
+  if (name == "t") return "s";
+  if (name == "vbat") return "V";
+  if (name == "temp") return "degC";
+  return "";
+}
+
+std::vector<std::string> ModelTerms(const ModelFile& model, const ComponentInfo& c) {
+  std::vector<std::string> t;
+  const auto names = model.variable_names();
+  for (const auto& term : c.terms) t.push_back(FormatMonomial(term.monomial, names));
+  return t;
+}
+
+}  // namespace internal
 
 bool RefitResiduals(const ComponentSamples& s, const std::vector<std::string>& model_terms,
                     const std::vector<std::string>& extra_terms, std::vector<double>* residuals, std::string* error) {
@@ -462,84 +451,7 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
   AddTerms(model, &page);
   AddEnvelope(model, opt, &sum.envelope, &page, &sum.notes);
 
-  if (findings) {
-    page.Section("Diagnose findings", "findings");
-    if (findings->empty()) page.Paragraph("The findings file lists no finding: diagnose found nothing significant.");
-    int k = 0;
-    for (const auto& f : *findings) {
-      ++k;
-      page.Subsection("Finding " + std::to_string(k) + ": " + (f.component.empty() ? "?" : f.component) + " — " +
-                      (f.cause.empty() ? "(no cause given)" : f.cause));
-      std::string vars, terms;
-      for (const auto& v : f.variables) vars += (vars.empty() ? "" : ", ") + v;
-      for (const auto& t : f.terms) terms += (terms.empty() ? "" : ", ") + t;
-      const double gain =
-          std::isfinite(f.rmse_before) && f.rmse_before > 0 ? 100.0 * (1 - f.rmse_after / f.rmse_before) : NAN;
-      page.Table({"component", "variables", "terms added", "held-out RMSE before", "after", "RMSE reduction",
-                  "held-out R² before", "after"},
-                 {{f.component, vars, terms, Num(f.rmse_before, 4), Num(f.rmse_after, 4),
-                   std::isfinite(gain) ? Fixed(gain, 1) + " %" : "n/a", Fixed(f.r2_before, 4), Fixed(f.r2_after, 4)}},
-                 {3, 4, 5, 6, 7});
-      AddFindingDetails(f, &page);
-      // Evidence: from the file, or computed on this log.
-      Plot p;
-      p.ylabel = "residual";
-      p.zero_line = true;
-      p.key = "top right";
-      std::string caption;
-      auto scatter = [](const std::string& t, std::vector<double> x, std::vector<double> y, const char* color) {
-        Series s;
-        s.title = t;
-        s.x = std::move(x);
-        s.y = std::move(y);
-        s.color = color;
-        s.width = 0.4;
-        return s;
-      };
-      if (!f.evidence_x.empty()) {
-        p.title = f.component + ": residual against " + f.evidence_variable;
-        p.xlabel = WithUnit(f.evidence_variable, VarUnit(model, f.evidence_variable));
-        p.series.push_back(scatter("before", f.evidence_x, f.evidence_before, kMeasuredColor));
-        if (!f.evidence_after.empty())
-          p.series.push_back(scatter("after", f.evidence_x, f.evidence_after, kAfterColor));
-        caption = "Evidence from the findings file: residual against " + f.evidence_variable +
-                  " before and after the extension.";
-      } else {
-        const ComponentSamples* s = nullptr;
-        for (const auto& c : set.components)
-          if (c.name == f.component) s = &c;
-        std::string var;
-        for (const auto& v : f.variables)
-          if (s && s->var(v)) {
-            var = v;
-            break;
-          }
-        if (!s || var.empty()) {
-          page.Note("No evidence plot: " +
-                    std::string(!s ? "the component is not checked on this log"
-                                   : "none of the finding's variables is a column of this log") +
-                    ", and the findings file carries no \"evidence\".");
-          continue;
-        }
-        p.title = f.component + ": residual against " + var;
-        p.xlabel = WithUnit(var, VarUnit(model, var));
-        p.series.push_back(scatter("before", *s->var(var), s->residuals(), kMeasuredColor));
-        const ComponentInfo* c = Fitted(model, f.component);
-        std::vector<double> after;
-        std::string err;
-        if (c && !f.terms.empty() && RefitResiduals(*s, ModelTerms(model, *c), f.terms, &after, &err)) {
-          p.series.push_back(scatter("after", *s->var(var), after, kAfterColor));
-          caption = "Residual against " + var +
-                    ": before (the model) and after (the model's kept terms plus the "
-                    "finding's terms refitted on this log; in-sample, the held-out figures above are diagnose's).";
-        } else {
-          caption = "Residual against " + var + " before the extension" +
-                    (err.empty() ? std::string(" (no terms to refit).") : "; after: not computed (" + err + ").");
-        }
-      }
-      page.Figure(SinglePlot(p, 760, 400), caption);
-    }
-  }
+  if (findings) AddFindingsSection(model, set, *findings, &page);
 
   page.Section("Provenance", "provenance");
   std::vector<std::vector<std::string>> prov;

@@ -178,9 +178,14 @@ GnuplotFigure PanelGrid(const std::vector<Plot>& panels, int cols, int width_px,
   f.width_px = width_px;
   f.height_px = rows * row_px + (title.empty() ? 0 : 30);
   for (size_t i = 0; i < panels.size(); ++i) f.script += Blocks(panels[i], "p" + std::to_string(i));
+  // Margins and spacing in pixels (room for tick labels and axis labels), as screen fractions.
+  const double W = f.width_px, H = f.height_px, top_px = title.empty() ? 12 : 40;
+  char lay[256];
+  std::snprintf(lay, sizeof lay, " margins %.4f,%.4f,%.4f,%.4f spacing %.4f,%.4f\n", 72 / W, 1 - 14 / W, 48 / H,
+                1 - top_px / H, 78 / W, 62 / H);
   f.script += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + " rowsfirst";
-  if (!title.empty()) f.script += " title " + GpQuote(title);
-  f.script += " margins 0.06,0.98,0.08,0.93 spacing 0.07,0.12\n";
+  if (!title.empty()) f.script += " title " + GpQuote(title) + " font ',13'";
+  f.script += lay;
   for (size_t i = 0; i < panels.size(); ++i) f.script += Commands(panels[i], "p" + std::to_string(i));
   f.script += "unset multiplot\n";
   return f;
