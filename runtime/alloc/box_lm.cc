@@ -119,7 +119,7 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
   double cost = r.squaredNorm();
   // Start as (Gauss-)Newton: a warm start is usually close. The first rejected step jumps to
   // a damping that is felt, after which Nielsen's update takes over.
-  double lambda = 1e-9, nu = 2;
+  double lambda = opt.lambda0, nu = 2;
   bool fresh = true;  // g, H belong to u
   // Gauss-Newton first; the exact Hessian once a step shows linear convergence (the cost fell
   // by less than a factor 10), the sign of a residual that will not vanish.

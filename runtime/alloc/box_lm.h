@@ -42,6 +42,9 @@ struct BoxLmOptions {
   // Above this cost the exact Hessian (Newton) is used where it is convex; below it the
   // residual is too small for its second-order part to matter (Gauss-Newton).
   double newton_cost = 1e-6;
+  // Initial damping (relative to the Gauss-Newton diagonal): tiny for a warm start that is
+  // close; larger for a cold start, whose first steps then follow the gradient more closely.
+  double lambda0 = 1e-9;
   double step_tol = 1e-11;  // in scaled units
 };
 

@@ -39,7 +39,8 @@ class FastAllocator final : public AllocatorBase {
     Outcome o;
     o.iterations = best.iterations;
     // Not attained from the warm start: the command is outside the attainable set, or the
-    // warm start sits in a poor local minimum. One restart from a different basin decides.
+    // warm start sits in a poor local minimum. A restart from a different basin (the linear
+    // answer) decides; on a cold start also the continuation path below.
     if (best.cost > attained_cost_ && !best.deadline_hit) {
       Vec6 seed = 0.5 * (s.lo + s.hi);
       if (linear_.ok()) linear_.Solve(s.w_cmd, s.lo, s.hi, &seed);
@@ -47,11 +48,39 @@ class FastAllocator final : public AllocatorBase {
       o.iterations += again.iterations;
       if (again.cost < best.cost) best = again;
       best.deadline_hit = best.deadline_hit || again.deadline_hit;
+      o.iterations += ContinuationRestart(p, s, opt, &best);
     }
     o.u = best.u;
     o.deadline_hit = best.deadline_hit;
     return o;
   }
+  // A cold start (the box is wide: no rate bound binds, e.g. the first step or a long dt) can
+  // land in a poor corner of the box that neither the warm start nor the linear answer leaves.
+  // Then solve in the box shrunk about its centre to 30 % and 70 % first and follow that path
+  // to the full box, much as an interior-point method follows its central path.
+  int ContinuationRestart(const BoxLmProblem& p, const Step& s, const BoxLmOptions& opt, BoxLmResult* best) noexcept {
+    bool wide = false;
+    for (int i = 0; i < 6; ++i) wide = wide || s.hi[i] - s.lo[i] > 0.5 * scale_[i];
+    if (!wide || best->cost <= attained_cost_ || best->deadline_hit) return 0;
+    const Vec6 c = 0.5 * (s.lo + s.hi);
+    BoxLmProblem q = p;
+    Vec6 u = c;
+    int iterations = 0;
+    for (double f : {0.3, 0.7, 1.0}) {
+      q.lo = c + f * (s.lo - c);
+      q.hi = c + f * (s.hi - c);
+      const BoxLmResult r = SolveBoxLm(q, u, opt);
+      iterations += r.iterations;
+      u = r.u;
+      if (r.deadline_hit) {
+        best->deadline_hit = true;
+        return iterations;
+      }
+      if (f == 1.0 && r.cost < best->cost) *best = r;
+    }
+    return iterations;
+  }
+
   LinearBaseline linear_;
   CompiledWrench compiled_;
   double attained_cost_ = 0;

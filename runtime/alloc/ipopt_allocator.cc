@@ -124,9 +124,8 @@ class IpoptAllocator final : public AllocatorBase {
     opt->SetNumericValue("tol", 1e-10);
     opt->SetIntegerValue("max_iter", 200);
     opt->SetNumericValue("bound_relax_factor", 0.0);  // stay within the actuator bounds
-    opt->SetNumericValue("bound_push", 1e-6);           // keep the warm start where it is
-    opt->SetNumericValue("bound_frac", 1e-6);
-    opt->SetStringValue("mu_strategy", "adaptive");
+    // Per-solve overhead: MUMPS reserves 10x its estimated workspace by default (6 variables).
+    opt->SetIntegerValue("mumps_mem_percent", 5);
     if (app_->Initialize() != Ipopt::Solve_Succeeded) {
       *error = "ipopt: could not initialise the Ipopt application";
       return false;
@@ -150,7 +149,10 @@ class IpoptAllocator final : public AllocatorBase {
     nlp_->solved = false;
     Ipopt::ApplicationReturnStatus st = Ipopt::Internal_Error;
     try {
-      st = app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp_)));
+      // Same structure every step: re-optimise (Ipopt keeps its problem set-up).
+      st = first_ ? app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp_)))
+                  : app_->ReOptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp_)));
+      first_ = false;
     } catch (...) {
       return o;
     }
@@ -165,6 +167,7 @@ class IpoptAllocator final : public AllocatorBase {
   }
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<AllocationNlp> nlp_;
+  bool first_ = true;
 };
 
 }  // namespace
