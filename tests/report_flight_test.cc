@@ -122,6 +122,8 @@ TEST(ReportFlight, RequiredColumnsAndMissingGroups) {
 TEST(ReportFlight, CommandLineReportRendersInABrowser) {
   if (!test::FileExists(test::kChromium))
     GTEST_SKIP() << "chromium not installed (Debian package chromium; scripts/setup.sh installs it)";
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-sim"))
+    GTEST_SKIP() << "float-sim is not built in this tree (cli/float-sim/ absent)";
   test::TempDir tmp;
   std::string err;
   ASSERT_TRUE(WriteFileAtomically(tmp.file("flight.csv"), FormatCsv(SynthFlight(), {"synthesized flight"}), &err))
