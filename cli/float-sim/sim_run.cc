@@ -1,0 +1,92 @@
+// float-sim run SCENARIO: one flight, metrics to stdout (and --json), the flight log (--log).
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "cli/float-sim/sim_common.h"
+#include "runtime/io/atomic_file.h"
+#include "sim/flight/flight_sim.h"
+
+namespace flt::cli {
+namespace {
+
+struct RunArgs {
+  std::string scenario, controller = "proposed", model, params, json, log;
+  std::string backend = "fast";
+  uint64_t seed = 1;
+  bool short_run = false, no_timing = false;
+  double pitch_deg = 12.0, tether_z = -0.02;
+};
+
+int Run(const RunArgs& a) {
+  const std::string cmd = "run";
+  ModelFile model;
+  VehicleParams params;
+  std::string model_path = a.model, params_path = a.params, error;
+  if (!LoadSimInputs(&model_path, &params_path, &model, &params, &error)) return Fail(cmd, error);
+  sim::ScenarioOptions so;
+  so.short_run = a.short_run;
+  so.pitch_deg = a.pitch_deg;
+  so.tether_attach_z = a.tether_z;
+  sim::Scenario sc;
+  if (!sim::MakeScenario(a.scenario, so, &sc, &error)) return Fail(cmd, error);
+  ControllerKind kind;
+  if (!ParseControllerKind(a.controller, &kind, &error)) return Fail(cmd, error);
+  sim::FlightOptions fo;
+  fo.seed = a.seed;
+  fo.log = !a.log.empty();
+  fo.log_timing = !a.no_timing;
+  fo.allocator = sim::DefaultAllocatorFactory(a.backend);
+  sim::FlightResult r;
+  if (!sim::RunFlight(sc, kind, params, model, fo, &r, &error)) return Fail(cmd, error);
+  std::printf("%s with %s (allocator %s): %s\n", r.scenario.c_str(), r.controller.c_str(),
+              r.allocator.c_str(), r.success ? "success" : "FAILURE");
+  if (!r.success) std::printf("  %s\n", r.failure.c_str());
+  for (const auto& [k, v] : r.metrics) std::printf("  %-22s %10.3f\n", k.c_str(), v);
+  std::printf("  simulated %.1f s in %.2f s wall (real-time factor %.1f)\n", r.sim_s, r.wall_s,
+              r.wall_s > 0 ? r.sim_s / r.wall_s : 0.0);
+  if (!sc.note.empty()) std::printf("  note: %s\n", sc.note.c_str());
+  if (!a.log.empty()) {
+    std::vector<std::string> comments = {
+        "float-sim flight log: scenario " + r.scenario + ", controller " + r.controller +
+            ", allocator " + r.allocator + ", seed " + std::to_string(a.seed),
+        "model " + model_path + ", vehicle " + params_path,
+        "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; truth state (not the estimate)"};
+    if (!WriteFileAtomically(a.log, FormatCsv(r.log, comments), &error)) return Fail(cmd, error);
+  }
+  if (!a.json.empty() && !WriteFileAtomically(a.json, sim::FlightResultJson(r, sc), &error))
+    return Fail(cmd, error);
+  return 0;
+}
+
+void AddRun(CLI::App& app, int* status) {
+  auto a = std::make_shared<RunArgs>();
+  CLI::App* c = app.add_subcommand(
+      "run",
+      "Fly one scenario with one controller.\n"
+      "  float-sim run 8-shape --controller proposed --json out.json --log flight.csv\n"
+      "Scenarios: 8-shape, pitch-transition, table-overflight, payload-100g, payload-200g,\n"
+      "long-hover, tether, drawer. The JSON holds status and the paper's metrics (mm, deg, s)\n"
+      "next to the paper's own numbers; the log is one CSV row per 10 ms control step.");
+  c->add_option("scenario", a->scenario, "scenario name")->required();
+  c->add_option("--controller,-c", a->controller, "lca | l1-lca | nlca | proposed")
+      ->capture_default_str();
+  c->add_option("--model,-m", a->model, "wrench model JSON (default: data/model.json)");
+  c->add_option("--params,-p", a->params, "vehicle parameters JSON (default: data/vehicle.json)");
+  c->add_option("--json", a->json, "write the run's metrics as JSON (DESIGN.md contract)");
+  c->add_option("--log", a->log, "write the flight log CSV");
+  c->add_option("--seed", a->seed, "noise seed (same seed -> same log)")->capture_default_str();
+  c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")
+      ->capture_default_str();
+  c->add_flag("--short", a->short_run, "shortened scenario variant (as the tests fly it)");
+  c->add_flag("--no-timing", a->no_timing,
+              "leave the wall-clock solve_us column out of the log (byte-identical logs)");
+  c->add_option("--pitch-deg", a->pitch_deg, "pitch-transition amplitude, deg (paper: 20)")
+      ->capture_default_str();
+  c->add_option("--tether-z", a->tether_z, "tether hook height in the body frame, m")
+      ->capture_default_str();
+  c->callback([a, status] { *status = Run(*a); });
+}
+FLT_REGISTER_COMMAND(AddRun);
+
+}  // namespace
+}  // namespace flt::cli

@@ -1,0 +1,60 @@
+#pragma once
+// The flight simulator: truth plant at the physics rate (RK4, 1 kHz by default) in lockstep
+// with the 100 Hz controller (runtime/control) fed by the simulated estimator. Deterministic
+// for a given seed: the log is the same byte for byte, except the wall-clock solver time
+// column, which FlightOptions::log_timing turns off.
+//
+// Flight log (one row per control step; truth state, not the estimate): t; x y z; vx vy vz;
+// qw qx qy qz; wx wy wz (body rates); x_ref y_ref z_ref, vx_ref vy_ref vz_ref, qw_ref ...;
+// wd_*, sigma_*, wc_*, wa_* (allocator-achieved), wt_* (true aero wrench) over
+// Fx Fy Fz Tx Ty Tz; u_eta1 ... u_delta2 (commands) and act_* (actuator positions);
+// alloc_status, ctrl_status (enum codes), alloc_iters, solve_us; vbat, h_upper, h_lower,
+// payload_kg, and the attachments' channels (tether_N, drawer_m, hook_N).
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "runtime/control/flight_controller.h"
+#include "runtime/io/csv_table.h"
+#include "sim/flight/estimator.h"
+#include "sim/scenarios/scenario.h"
+
+namespace flt::sim {
+
+using AllocatorFactory = std::function<std::unique_ptr<Allocator>(
+    bool nonlinear, const ModelFile& model, const AllocatorConfig& config, std::string* error)>;
+// The allocator the simulator uses by default (see flight_sim.cc).
+AllocatorFactory DefaultAllocatorFactory(const std::string& nonlinear_backend);
+
+struct FlightOptions {
+  uint64_t seed = 1;
+  double physics_hz = 1000.0;
+  bool log = true;
+  bool log_timing = true;  // solve_us column (wall time: the one non-deterministic column)
+  EstimatorParams estimator;
+  AllocatorFactory allocator;  // empty: DefaultAllocatorFactory("fast")
+  std::function<void(PlantParams*)> plant_override;  // tests: e.g. switch effects off
+};
+
+struct FlightResult {
+  std::string scenario, controller, allocator;
+  bool success = false;
+  std::string failure;  // why, when !success
+  double failed_at_s = -1;
+  std::map<std::string, double> metrics;
+  CsvTable log;
+  double sim_s = 0, wall_s = 0;
+  double solve_us_mean = 0, solve_us_max = 0;
+  int alloc_limited_steps = 0, steps = 0;
+};
+
+bool RunFlight(const Scenario& scenario, const ControllerKind& kind, const VehicleParams& params,
+               const ModelFile& model, const FlightOptions& options, FlightResult* out,
+               std::string* error);
+
+// The run JSON of DESIGN.md ("float-sim run ... --json FILE").
+std::string FlightResultJson(const FlightResult& r, const Scenario& s);
+
+}  // namespace flt::sim
