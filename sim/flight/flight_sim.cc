@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "sim/flight/stand_in_allocator.h"
@@ -58,6 +59,9 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   // Controller and allocator.
   AllocatorConfig acfg;
   acfg.limits = DefaultLimits(model);
+  // No wall-clock deadline in simulation: where a solve stops must not depend on the host's
+  // speed, or the same seed would not give the same flight (the iteration budget still holds).
+  if (opt.deterministic_allocator) acfg.deadline_us = std::numeric_limits<double>::infinity();
   AllocatorFactory factory = opt.allocator ? opt.allocator : DefaultAllocatorFactory("fast");
   std::unique_ptr<Allocator> alloc = factory(kind.nonlinear, model, acfg, error);
   if (!alloc) return false;

@@ -33,6 +33,9 @@ struct FlightOptions {
   double physics_hz = 1000.0;
   bool log = true;
   bool log_timing = true;  // solve_us column (wall time: the one non-deterministic column)
+  // Allocator without its wall-clock deadline (iteration budget only), so that the flight
+  // does not depend on the host's speed. Off: the deadline as on the drone (benchmarks).
+  bool deterministic_allocator = true;
   EstimatorParams estimator;
   AllocatorFactory allocator;  // empty: DefaultAllocatorFactory("fast")
   std::function<void(PlantParams*)> plant_override;  // tests: e.g. switch effects off

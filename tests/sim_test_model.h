@@ -1,0 +1,27 @@
+#pragma once
+// The model the simulator tests fly: data/model.json, fitted from data/bench_log.csv. If the
+// shipped file predates the "linear_baseline" section (the lca allocator needs it), the same
+// bench log is refitted in-process so that lca is the real backend, not the stand-in.
+#include <string>
+
+#include "ident/identify.h"
+#include "ident/io/bench_log.h"
+#include "runtime/control/vehicle_params.h"
+#include "runtime/model/model_file.h"
+
+namespace flt::test {
+
+inline bool LoadSimTestInputs(ModelFile* model, VehicleParams* params, std::string* error) {
+  const std::string dir = FLOAT_SOURCE_DIR;
+  if (!LoadVehicleParams(dir + "/data/vehicle.json", params, error)) return false;
+  if (!LoadModelFile(dir + "/data/model.json", model, error)) return false;
+  if (model->extra.contains("linear_baseline")) return true;
+  CsvTable log;
+  if (!ReadBenchLog(dir + "/data/bench_log.csv", &log, error)) return false;
+  IdentifyResult r;
+  if (!Identify(log, "", IdentifyOptions{}, &r, error)) return false;
+  *model = r.model;
+  return true;
+}
+
+}  // namespace flt::test
