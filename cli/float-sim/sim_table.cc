@@ -52,6 +52,10 @@ int Table(const TableArgs& a) {
               params_path.c_str(), static_cast<unsigned long long>(a.seed),
               a.short_run ? ", short variants" : "");
   std::printf("each cell: simulation / paper (-- where the paper reports none)\n");
+  if (!model.extra.contains("linear_baseline"))
+    std::printf("note: the model has no \"linear_baseline\", so lca and l1-lca fly the stand-in linear "
+                "mixer (the identified model linearised at hover), not the paper's baseline; refit with "
+                "float-ident fit to get it\n");
   for (const auto& name : names) {
     sim::Scenario sc;
     if (!sim::MakeScenario(name, so, &sc, &error)) return Fail(cmd, error);
