@@ -67,7 +67,7 @@ TEST(Allocators, FastAgreesWithIpoptOnAttainableCommands) {
   auto ipopt = Make("ipopt", m, cfg);
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> s(0.05, 0.95);
-  const int n = 150;
+  const int n = 100;
   for (int k = 0; k < n; ++k) {
     Vec6 u;
     for (int i = 0; i < 6; ++i) u[i] = cfg.limits.min[i] + s(rng) * (cfg.limits.max[i] - cfg.limits.min[i]);

@@ -33,6 +33,10 @@ bool AllocatorBase::ConfigureBase(const ModelFile& model, const AllocatorConfig&
       return false;
     }
   }
+  if (std::isnan(config.deadline_us)) {
+    *error = "deadline_us must be a number (inf for none)";
+    return false;
+  }
   if (config.max_iterations < 1) {
     *error = "max_iterations must be at least 1";
     return false;

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <chrono>
 
 #include "runtime/alloc/allocator_base.h"
@@ -34,7 +35,10 @@ class FastAllocator final : public AllocatorBase {
     p.scale = scale_;
     BoxLmOptions opt;
     opt.max_iterations = config_.max_iterations;
-    opt.deadline = t0 + std::chrono::nanoseconds(static_cast<long long>(config_.deadline_us * 1e3));
+    if (config_.deadline_us < 1e12) {  // larger (inf): no deadline
+      const double ns = std::max(0.0, config_.deadline_us) * 1e3;
+      opt.deadline = t0 + std::chrono::nanoseconds(static_cast<long long>(ns));
+    }
     BoxLmResult best = SolveBoxLm(p, s.start, opt);
     Outcome o;
     o.iterations = best.iterations;

@@ -106,7 +106,7 @@ bool LinearBaseline::Parse(const ModelFile& model, std::string* error) {
   return true;
 }
 
-void LinearBaseline::Solve(const Vec6& w, const Vec6& lo, const Vec6& hi, Vec6* u, bool scale_pairs) const noexcept {
+void LinearBaseline::Solve(const Vec6& w, const Vec6& lo, const Vec6& hi, Vec6* u) const noexcept {
   auto clip = [&](int i, double v) { return std::clamp(std::isfinite(v) ? v : 0.5 * (lo[i] + hi[i]), lo[i], hi[i]); };
   double e1 = 0.5 * (lo[0] + hi[0]), e2 = 0.5 * (lo[1] + hi[1]);
   if (ok_) {
@@ -136,20 +136,6 @@ void LinearBaseline::Solve(const Vec6& w, const Vec6& lo, const Vec6& hi, Vec6* 
       a = gu != 0 ? (t - z_lower_ * gl * b) / (z_upper_ * gu) : 0;
     } else if (!Solve2(gu, gl, z_upper_ * gu, z_lower_ * gl, f, t, &a, &b)) {
       a = b = 0;
-    }
-    if (scale_pairs && std::isfinite(a) && std::isfinite(b)) {
-      // Largest s in [0, 1] with c + s*(x - c) inside the box for both surfaces.
-      double s = 1;
-      const int idx[2] = {iu, il};
-      const double val[2] = {a, b};
-      for (int k = 0; k < 2; ++k) {
-        const int i = idx[k];
-        const double c = 0.5 * (lo[i] + hi[i]), d = val[k] - c;
-        if (d > 0 && val[k] > hi[i]) s = std::min(s, (hi[i] - c) / d);
-        if (d < 0 && val[k] < lo[i]) s = std::min(s, (lo[i] - c) / d);
-      }
-      a = 0.5 * (lo[iu] + hi[iu]) + s * (a - 0.5 * (lo[iu] + hi[iu]));
-      b = 0.5 * (lo[il] + hi[il]) + s * (b - 0.5 * (lo[il] + hi[il]));
     }
     (*u)[iu] = clip(iu, a);
     (*u)[il] = clip(il, b);

@@ -23,11 +23,9 @@ class LinearBaseline {
   bool Parse(const ModelFile& model, std::string* error);
   bool ok() const { return ok_; }
 
-  // Closed-form u for wrench command w within [lo, hi] (per actuator). Out-of-range values
-  // are clipped per actuator (the baseline); with `scale_pairs`, a surface pair whose answer
-  // leaves the box is instead scaled towards the box centre as a pair, which keeps the ratio of
-  // force to torque (the direction of the command; used as a restart seed by the fast solver).
-  void Solve(const Vec6& w, const Vec6& lo, const Vec6& hi, Vec6* u, bool scale_pairs = false) const noexcept;
+  // Closed-form u for wrench command w within [lo, hi] (per actuator); out-of-range values
+  // are clipped per actuator (the baseline).
+  void Solve(const Vec6& w, const Vec6& lo, const Vec6& hi, Vec6* u) const noexcept;
   // The linear model's own prediction w_lin(u) (for tests and reports).
   Vec6 Wrench(const Vec6& u) const noexcept;
 
