@@ -62,6 +62,28 @@ TEST(ReportSamples, ReproduceTheFitStatisticsOnTheFittedLog) {
   for (const char* n : {"Fz", "Tz", "Fx_upper", "Fx_lower", "Fx (composed)"}) EXPECT_TRUE(seen.count(n)) << n;
 }
 
+// An extended model needs its auxiliary channels in the log; without them the report is
+// refused with the channel's name instead of predicting with a made-up value.
+TEST(ReportSamples, ModelUsingAChannelTheLogLacksIsRefusedByName) {
+  Shipped s = LoadShipped();
+  VariableInfo hum;
+  hum.name = "humidity";
+  hum.unit = "%";
+  const int v = s.model.add_auxiliary(hum);
+  s.model.components.at("Fz").terms.push_back({MakeMonomial({{v, 1}}), 0.01, NAN});
+  report::SampleSet set;
+  std::string err;
+  EXPECT_FALSE(report::ComputeSamples(s.model, s.log, &set, &err));
+  EXPECT_NE(err.find("'humidity'"), std::string::npos) << err;
+  // With the channel in the log, the term is evaluated from it: Fz predictions move by 0.01*h.
+  report::SampleSet base;
+  ASSERT_TRUE(report::ComputeSamples(LoadShipped().model, s.log, &base, &err)) << err;
+  s.log.add_column("humidity", std::vector<double>(s.log.rows(), 50.0));
+  ASSERT_TRUE(report::ComputeSamples(s.model, s.log, &set, &err)) << err;
+  ASSERT_EQ(set.components[0].name, "Fz");
+  EXPECT_NEAR(set.components[0].predicted[7] - base.components[0].predicted[7], 0.5, 1e-9);
+}
+
 // Refitting the model's own kept terms on the rows it was fitted on gives back its residuals
 // (least squares is unique); adding a term can only lower the residual sum of squares (nested
 // least squares). This is what the "after" of a finding's evidence plot rests on.
