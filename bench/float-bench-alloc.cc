@@ -11,7 +11,9 @@
 // weighted wrench error norm sqrt(sum w_i e_i^2), with e = model(u) - command); frac_worse,
 // the fraction of steps whose cost exceeds the best backend's by more than 1e-6 relative
 // (plus an absolute floor of 1e-10, far below sensor noise, so exact fits compare equal); and
-// the time ratio to the fast backend.
+// the time ratio to the fast backend. Wall times suffer when the machine is loaded (other
+// processes preempt the solve); so a second pass replays the same steps (command and previous
+// command) through each backend alone and reports the mean thread CPU time per solve as well.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -20,6 +22,8 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <vector>
+
+#include <time.h>
 
 #include "runtime/alloc/allocator.h"
 #include "runtime/io/atomic_file.h"
@@ -98,6 +102,13 @@ struct Stats {
   long iterations = 0;
 };
 
+// CPU time of this thread, s: unaffected by the other processes of a loaded machine.
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 double Percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
@@ -165,7 +176,9 @@ int main(int argc, char** argv) {
   for (auto& s : st) s.us.reserve(steps), s.cost.reserve(steps);
   std::vector<AllocationResult> res(nb);
   Vec6 u_shared = u_hover;
+  std::vector<Vec6> prev_of_step(steps);
   for (int k = 0; k < steps; ++k) {
+    prev_of_step[k] = u_shared;
     for (int j = 0; j < nb; ++j) {
       const int b = (j + k) % nb;
       if (!own_state) alloc[b]->Reset(u_shared);
@@ -191,6 +204,19 @@ int main(int argc, char** argv) {
     u_shared = res[0].u;
   }
 
+  // CPU pass: the same problems, one backend at a time.
+  std::vector<double> cpu_us(nb, 0.0);
+  if (!own_state) {
+    for (int b = 0; b < nb; ++b) {
+      const double c0 = ThreadCpuSeconds();
+      for (int k = 0; k < steps; ++k) {
+        alloc[b]->Reset(prev_of_step[k]);
+        alloc[b]->Allocate(cmds[k], kDt, &r);
+      }
+      cpu_us[b] = (ThreadCpuSeconds() - c0) / steps * 1e6;
+    }
+  }
+
   nlohmann::json doc;
   doc["steps"] = steps;
   doc["seed"] = seed;
@@ -200,8 +226,9 @@ int main(int argc, char** argv) {
     for (double v : st[0].us) m += v;
     return m / steps;
   }();
-  std::printf("\n%-6s %9s %9s %9s %9s %13s %10s %9s %7s %6s %6s %6s\n", "backend", "mean_us", "p50_us", "p99_us",
-              "max_us", "mean_residual", "frac_worse", "x_fast", "iter", "ok%", "sat%", "ddl%");
+  std::printf("\n%-6s %9s %9s %9s %9s %13s %10s %9s %7s %6s %6s %6s %9s %9s\n", "backend", "mean_us", "p50_us",
+              "p99_us", "max_us", "mean_residual", "frac_worse", "x_fast", "iter", "ok%", "sat%", "ddl%", "cpu_us",
+              "cpu_x_fast");
   for (int b = 0; b < nb; ++b) {
     const Stats& s = st[b];
     double mean = 0;
@@ -210,10 +237,10 @@ int main(int argc, char** argv) {
     const double p50 = Percentile(s.us, 0.5), p99 = Percentile(s.us, 0.99);
     const double mx = *std::max_element(s.us.begin(), s.us.end());
     const double frac = static_cast<double>(s.worse) / steps;
-    std::printf("%-7s %9.2f %9.2f %9.2f %9.1f %13.5g %10.4f %9.1f %7.2f %6.1f %6.1f %6.1f\n", alloc[b]->name(), mean,
-                p50, p99, mx, s.residual_sum / steps, frac, mean / fast_mean,
+    std::printf("%-7s %9.2f %9.2f %9.2f %9.1f %13.5g %10.4f %9.1f %7.2f %6.1f %6.1f %6.1f %9.2f %9.1f\n",
+                alloc[b]->name(), mean, p50, p99, mx, s.residual_sum / steps, frac, mean / fast_mean,
                 static_cast<double>(s.iterations) / steps, 100.0 * s.ok / steps, 100.0 * s.saturated / steps,
-                100.0 * s.deadline / steps);
+                100.0 * s.deadline / steps, cpu_us[b], cpu_us[0] > 0 ? cpu_us[b] / cpu_us[0] : 0.0);
     doc["backends"][alloc[b]->name()] = {{"mean_us", mean},
                                          {"p50_us", p50},
                                          {"p99_us", p99},
@@ -224,7 +251,8 @@ int main(int argc, char** argv) {
                                          {"mean_iterations", static_cast<double>(s.iterations) / steps},
                                          {"frac_ok", static_cast<double>(s.ok) / steps},
                                          {"frac_saturated", static_cast<double>(s.saturated) / steps},
-                                         {"frac_deadline", static_cast<double>(s.deadline) / steps}};
+                                         {"frac_deadline", static_cast<double>(s.deadline) / steps},
+                                         {"cpu_mean_us", cpu_us[b]}};
   }
   std::printf("\nresidual: sqrt(sum_i w_i (model(u) - command)_i^2), weights [Fx Fy Fz Tx Ty Tz] = [%g %g %g %g %g %g]\n",
               cfg.weights[0], cfg.weights[1], cfg.weights[2], cfg.weights[3], cfg.weights[4], cfg.weights[5]);
