@@ -5,6 +5,7 @@
 #include "cli/commands.h"
 #include "ident/bench/plan.h"
 #include "ident/bench/recorder.h"
+#include "ident/bench/sim_bench.h"
 #include "ident/io/sha256.h"
 #include "ident/sensors/actuator_link.h"
 #include "ident/sensors/sensor_uri.h"
@@ -30,7 +31,9 @@ static void AddRecordCommand(CLI::App& app, int* status) {
       "<output>.summary.csv, a steady bench log for 'fit'). Packet loss, reordering, duplicates,\n"
       "disconnects and out-of-range samples are counted per setpoint and reported.\n"
       "Ctrl-C: rotors to zero, files closed consistently; continue later with --resume (the plan's\n"
-      "sha256 must match). Exit status: 0 complete, 3 interrupted (resumable), 1 error.");
+      "sha256 must match). Exit status: 0 complete, 3 interrupted (resumable), 1 error.\n"
+      "Dry run without hardware: --sensor sim --actuators sim (the sim/aero truth, 500 Hz, noise),\n"
+      "e.g. float-ident record --plan plan.csv --sensor sim --actuators sim --settle 0.1 --record 0.2");
   struct Args {
     std::string plan, sensor, actuators, out = "raw.csv", summary;
     SensorSettings ss;
@@ -65,15 +68,32 @@ static void AddRecordCommand(CLI::App& app, int* status) {
       *status = Fail("record", err);
       return;
     }
-    auto sensor = OpenSensor(a->sensor, a->ss, &err);
-    if (!sensor) {
-      *status = Fail("record", err);
+    if ((a->sensor == "sim") != (a->actuators == "sim")) {
+      *status = Fail("record", "the simulated bench is both sensor and actuators: pass --sensor sim --actuators sim");
       return;
     }
-    auto act = OpenActuatorDriver(a->actuators, &err);
-    if (!act) {
-      *status = Fail("record", err);
-      return;
+    std::unique_ptr<SimulatedBench> sim;
+    std::unique_ptr<ForceTorqueSensor> sensor_owned;
+    std::unique_ptr<ActuatorDriver> act_owned;
+    ForceTorqueSensor* sensor = nullptr;
+    ActuatorDriver* act = nullptr;
+    if (a->sensor == "sim") {
+      sim = std::make_unique<SimulatedBench>();
+      sensor = sim->sensor();
+      act = sim->actuators();
+    } else {
+      sensor_owned = OpenSensor(a->sensor, a->ss, &err);
+      if (!sensor_owned) {
+        *status = Fail("record", err);
+        return;
+      }
+      act_owned = OpenActuatorDriver(a->actuators, &err);
+      if (!act_owned) {
+        *status = Fail("record", err);
+        return;
+      }
+      sensor = sensor_owned.get();
+      act = act_owned.get();
     }
     a->opt.raw_path = a->out;
     a->opt.summary_path = a->summary.empty() ? a->out + ".summary.csv" : a->summary;
@@ -84,7 +104,7 @@ static void AddRecordCommand(CLI::App& app, int* status) {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     RecordReport rep;
-    const bool ok = RecordPlan(plan, Sha256Hex(text), sensor.get(), act.get(), a->opt, &g_stop, &rep, &err);
+    const bool ok = RecordPlan(plan, Sha256Hex(text), sensor, act, a->opt, &g_stop, &rep, &err);
     signal(SIGINT, SIG_DFL);
     signal(SIGTERM, SIG_DFL);
     std::printf("%s: %d of %d setpoints done (%d before this run, %d now), %llu raw rows\n", a->opt.summary_path.c_str(),

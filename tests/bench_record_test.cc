@@ -276,5 +276,27 @@ TEST(BenchRecord, SigintStopsTheRotorsAndLeavesAResumableFile) {
   EXPECT_EQ(f.status, 0) << f.out;
 }
 
+TEST(BenchRecord, PlanRecordFitEndToEndOnTheSimulatedBench) {
+  // plan (lateral, D-optimal 16 rows = 8 reversed pairs + centre pairs) -> record on the
+  // simulated bench -> fit: the summary is a steady log that the split and the fit accept.
+  test::TempDir d;
+  auto r = test::RunTool("float-ident", "plan --rig lateral --budget 16 --design d-optimal --centre-every 8 -o " +
+                                            d.file("plan.csv"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  r = test::RunTool("float-ident", "record --plan " + d.file("plan.csv") + " --sensor sim --actuators sim -o " +
+                                       d.file("raw.csv") + " --settle 0.15 --record 0.1");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("lost 0"), std::string::npos) << r.out;
+  r = test::RunTool("float-ident", "fit " + d.file("raw.csv.summary.csv") + " -o " + d.file("m.json"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("Fx_upper"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Fx_lower"), std::string::npos) << r.out;
+  // The raw file is a time series that `steady` segments back into the same setpoints.
+  r = test::RunTool("float-ident", "steady " + d.file("raw.csv") + " --settle 0.15 --min-samples 10 -o " + d.file("s.csv"));
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(test::RunTool("float-ident", "record --plan " + d.file("plan.csv") + " --sensor sim --actuators udp://127.0.0.1:9 -o " +
+                                               d.file("x.csv")).status != 0);
+}
+
 }  // namespace
 }  // namespace flt

@@ -86,6 +86,13 @@ TEST(ImportStand, ConvertsUnitsAndMapsSumsAndPwmRanges) {
   EXPECT_NE(err.find("short.csv:3"), std::string::npos) << err;
   double f;
   EXPECT_FALSE(UnitFactor("Fz", "furlong", &f));
+  // A throttle outside 0..1 names the source line and the option to fix.
+  ImportOptions slow;
+  slow.maps = {"RPM=eta1", "T=Fz"};
+  slow.rpm_full = 1500;
+  EXPECT_FALSE(ImportStandExport(text, "s.csv", slow, &r, &err));
+  EXPECT_NE(err.find("s.csv:3: eta1 = 1.33333 is outside [0, 1]"), std::string::npos) << err;
+  EXPECT_NE(err.find("--rpm-full"), std::string::npos) << err;
 }
 
 // Every real export, each value checked against the source cell after the stated conversion.

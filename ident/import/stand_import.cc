@@ -262,6 +262,23 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
              "': " + h;
       used.insert(term.col);
     }
+    // Inputs outside their physical range: name the source row and the option that fixes it.
+    if (IsInputName(d)) {
+      const double lo = IsThrottle(d) ? 0.0 : -kMaxDeflectionDeg, hi = IsThrottle(d) ? 1.0 : kMaxDeflectionDeg;
+      for (size_t r = 0; r < n; ++r) {
+        if (std::isnan(v[r])) {
+          *error = source + ":" + std::to_string(t.line_of_row[r]) + ": " + d + " is empty in this row (every row needs its inputs)";
+          return false;
+        }
+        if (v[r] < lo || v[r] > hi) {
+          char b[160];
+          std::snprintf(b, sizeof b, ": %s = %.6g is outside [%g, %g]", d.c_str(), v[r], lo, hi);
+          *error = source + ":" + std::to_string(t.line_of_row[r]) + b + " (from " + how +
+                   (IsThrottle(d) ? "; check --pwm-min/--pwm-max or --rpm-full)" : ")");
+          return false;
+        }
+      }
+    }
     out->comments.push_back(d + " <- " + how);
     out->log.add_column(d, std::move(v));
     units.push_back(d + " " + (d == "t" ? "s" : UnitOf(d) == "1" ? "fraction" : UnitOf(d)));
