@@ -90,6 +90,41 @@ TEST(DiagnoseEngine, NothingWhenTheModelIsRight) {
   }
 }
 
+// The dictionary is extensible: a hypothesis added by the caller (a derived column, here the
+// square root of the humidity) competes with the built-in ones under the same guarantee.
+TEST(DiagnoseEngine, UserHypothesesExtendTheDictionary) {
+  Problem p = PumpProblem(false, 3);
+  for (int i = 0; i < p.y.size(); ++i) p.y[i] += 0.02 * std::sqrt(p.x(i, 3));  // hidden: 0.02 sqrt(humidity)
+  Options opt;
+  opt.dictionary.extensions.push_back([](Problem* q, std::vector<Hypothesis>* hs, std::vector<DerivedColumn>* derived) {
+    Eigen::MatrixXd x(q->x.rows(), q->x.cols() + 1);
+    x << q->x, q->x.col(3).cwiseSqrt();
+    q->x = x;
+    q->names.push_back("sqrt_humidity");
+    q->units.push_back("%^0.5");
+    q->words.resize(q->names.size(), "");
+    derived->push_back({"sqrt_humidity", "%^0.5", "sqrt(humidity)", 3});
+    Hypothesis h;
+    h.id = "custom:sqrt_humidity";
+    h.family = Family::kCustom;
+    h.cause = "humidity acts through its square root";
+    h.form = "sqrt_humidity";
+    h.vars = {3};
+    h.terms = {{{{static_cast<int>(q->names.size()) - 1, 1}}, 1.0}};
+    h.needs_control = true;
+    hs->push_back(h);
+  });
+  Diagnosis d;
+  std::string err;
+  ASSERT_TRUE(Diagnose(p, opt, &d, &err)) << err;
+  ASSERT_FALSE(d.findings.empty());
+  // sqrt and the built-in linear offset in humidity are nearly collinear over 30..50 %: either
+  // names the cause (humidity); the custom one must at least be in the running.
+  EXPECT_NE(std::find(d.findings[0].variables.begin(), d.findings[0].variables.end(), "humidity"),
+            d.findings[0].variables.end());
+  ASSERT_EQ(d.derived.back().name, "sqrt_humidity");
+}
+
 TEST(DiagnoseEngine, RefusesTooFewRows) {
   Problem p = PumpProblem(false, 1);
   p.x.conservativeResize(5, Eigen::NoChange);

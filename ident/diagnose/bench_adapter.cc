@@ -258,7 +258,7 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
   if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
   // alpha bounds the chance of any false finding in the whole log: Bonferroni over components.
   Options eo = opt.engine;
-  eo.alpha = opt.engine.alpha / problems.size();
+  if (opt.engine.bonferroni) eo.alpha = opt.engine.alpha / problems.size();
   for (const auto& p : problems) {
     Diagnosis d;
     if (!Diagnose(p, eo, &d, error)) {
@@ -304,6 +304,13 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
                                            " hypotheses of the component and the " + std::to_string(d.components.size()) +
                                            " components diagnosed, alpha " + Fmt(opt.engine.alpha) + " for the log"},
                         {"effect_rms", f.effect_rms}, {"noise", f.noise}};
+      if (!f.evidence_variable.empty()) {
+        // Residuals against the main variable before and after the finding (report plots).
+        fj["evidence"]["variable"] = f.evidence_variable;
+        fj["evidence"]["x"] = f.evidence_x;
+        fj["evidence"]["before"] = f.evidence_before;
+        fj["evidence"]["after"] = f.evidence_after;
+      }
       fj["heldout"] = {{"rmse_before", f.rmse_before}, {"rmse_after", f.rmse_after}, {"r2_before", f.r2_before},
                        {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", "contiguous in row (time) order"}};
       findings.push_back(fj);

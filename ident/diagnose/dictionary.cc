@@ -15,6 +15,7 @@ const char* FamilyName(Family f) {
     case Family::kAuxInteraction: return "aux_interaction";
     case Family::kDrift: return "drift";
     case Family::kOrder: return "order";
+    case Family::kCustom: return "custom";
   }
   return "?";
 }
@@ -238,6 +239,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
       hs.push_back(h);
     }
   }
+  for (const auto& ext : opt.extensions) ext(p, &hs, derived);
   return hs;
 }
 

@@ -9,6 +9,7 @@
 //   drift           time: linear drift, warm-up 1-exp(-t/tau), gain drift t * prediction
 //   order           the command history: direction of approach sign(x - x_prev) (hysteresis,
 //                   backlash) and the previous setpoint x_prev (memory)
+//   custom          whatever a DictionaryExtension adds (DictionaryOptions::extensions)
 // Every numeric channel of the problem is a candidate, so a new logged column needs no code.
 // History and warm-up features are derived columns appended to the problem (named
 // "dir_<x>", "prev_<x>", "warmup_<t>_<tau>s"); an extended model that uses one needs its value
@@ -17,6 +18,7 @@
 // Hypotheses in channels other than the model's inputs are tested against a "control" basis
 // (all input monomials up to a degree): a channel that is itself a function of the inputs
 // (bench-supply voltage sagging with load) then gets no credit for the model's own misfit.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,7 +26,7 @@
 
 namespace flt::diagnose {
 
-enum class Family { kHigherOrder, kCoupling, kAuxOffset, kAuxGain, kAuxInteraction, kDrift, kOrder };
+enum class Family { kHigherOrder, kCoupling, kAuxOffset, kAuxGain, kAuxInteraction, kDrift, kOrder, kCustom };
 const char* FamilyName(Family f);
 
 struct Hypothesis {
@@ -42,10 +44,15 @@ struct DerivedColumn {
   int source = -1;
 };
 
+// A user extension of the dictionary: may append derived columns to the problem (recording
+// them in `derived`) and hypotheses over any column.
+using DictionaryExtension = std::function<void(Problem*, std::vector<Hypothesis>*, std::vector<DerivedColumn>*)>;
+
 struct DictionaryOptions {
   int input_degree = 3;  // highest degree of input monomials offered
   std::vector<double> warmup_fractions = {0.1, 0.25, 0.5};  // tau as a share of the log's duration
   bool order = true;     // offer command-history hypotheses
+  std::vector<DictionaryExtension> extensions;  // run after the built-in families
 };
 
 // Appends the derived columns to *p (rows keep their order) and returns the hypotheses.

@@ -235,7 +235,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
 
   const std::vector<Hypothesis> hs = BuildDictionary(&p, opt.dictionary, &out->derived);
   const int m = static_cast<int>(hs.size());
-  const double thr = opt.alpha / std::max(m, 1);
+  const double thr = opt.bonferroni ? opt.alpha / std::max(m, 1) : opt.alpha;
   std::vector<Eigen::VectorXd> hcol(m);
   for (int i = 0; i < m; ++i) hcol[i] = HypColumn(p, hs[i]);
 
@@ -366,6 +366,21 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       f.alternatives.push_back(alt);
     }
     f.ambiguous = !f.alternatives.empty();
+    {
+      int ev = h.vars.empty() ? -1 : h.vars[0];
+      for (int v : h.vars)
+        if (std::find(p.inputs.begin(), p.inputs.end(), v) == p.inputs.end()) ev = v;  // a channel, if any
+      if (ev >= 0) {
+        const Eigen::VectorXd rb = Projector(Din).Residual(p.y);
+        const Eigen::VectorXd ra = Projector(HCat(Din, hcol[best.h])).Residual(p.y);
+        f.evidence_variable = p.names[ev];
+        for (int r = 0; r < n; ++r) {
+          f.evidence_x.push_back(p.x(r, ev));
+          f.evidence_before.push_back(rb[r]);
+          f.evidence_after.push_back(ra[r]);
+        }
+      }
+    }
     accepted.push_back(best.h);
     out->findings.push_back(f);
 
@@ -392,7 +407,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   // Pruned terms that the findings make significant again join the extension.
   std::vector<int> readmit;
   if (!accepted.empty() && !p.pruned.empty()) {
-    const double thr_p = opt.alpha / p.pruned.size();
+    const double thr_p = opt.bonferroni ? opt.alpha / p.pruned.size() : opt.alpha;
     for (size_t q = 0; q < p.pruned.size(); ++q) {
       Eigen::MatrixXd D = HCat(B, accepted_cols(-1));
       for (int k : readmit) D = HCat(D, Pr.col(k));

@@ -30,6 +30,7 @@ namespace flt::diagnose {
 
 struct Options {
   double alpha = 0.01;
+  bool bonferroni = true;          // false: alpha per test (only for baselines; no guarantee)
   int folds = 5;
   double min_effect = 0.2;         // effect RMS / noise
   double min_heldout_gain = 0.01;  // relative held-out RMSE decrease
@@ -74,6 +75,9 @@ struct Finding {
   bool ambiguous = false;
   std::vector<Alternative> alternatives;
   std::string experiment;
+  // Residuals against the finding's main variable, before and after adding it (per row).
+  std::string evidence_variable;
+  std::vector<double> evidence_x, evidence_before, evidence_after;
 };
 
 struct Diagnosis {
