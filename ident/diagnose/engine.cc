@@ -162,7 +162,8 @@ ResidualReport AnalyseResiduals(const Problem& p, const Eigen::VectorXd& r, cons
   for (const auto& [name, v] : cols) {
     std::vector<int> idx(n);
     for (int i = 0; i < n; ++i) idx[i] = i;
-    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] < v[b]; });
+    // std::sort with the index as tie-break: stable without std::stable_sort's nothrow temporary buffer.
+    std::sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] != v[b] ? v[a] < v[b] : a < b; });
     std::vector<ResidualBin> bins;
     for (int b = 0; b < opt.bins; ++b) {
       const int lo = n * b / opt.bins, hi = n * (b + 1) / opt.bins;
