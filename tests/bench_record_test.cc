@@ -77,7 +77,7 @@ TEST(BenchRecord, LossReorderDisconnectAreCountedAndNothingReceivedIsLost) {
   FakeNetFtConfig c;
   c.drop_mod = 97;
   c.swap_mod = 61;
-  c.flag_mod = 503;
+  c.flag_mod = 53;  // ~2 % of the records: several fall inside every recording window
   c.outage_at_s = 0.5;  // in the middle of the sweep
   c.outage_s = 0.3;
   c.wrench = TruthFrom(&sink);
@@ -138,7 +138,12 @@ TEST(BenchRecord, LossReorderDisconnectAreCountedAndNothingReceivedIsLost) {
     double w[6];
     aero.Wrench(plan.points[r].u, w);
     const double n = sum.col("samples")[r];
-    EXPECT_GT(n, 30);
+    // 0.1 s at 1 kHz gives ~100 samples; the step the 0.3 s outage overlaps keeps fewer.
+    if (sum.col("lost")[r] == 0) {
+      EXPECT_GT(n, 30) << "step " << r;
+    } else {
+      EXPECT_GT(n, 0) << "step " << r;
+    }
     // Noise 0.05 N per sample, n samples: 5 standard errors.
     EXPECT_NEAR(sum.col("Fz")[r], w[2], 5 * c.noise_n / std::sqrt(n)) << "step " << r;
     EXPECT_NEAR(sum.col("Tz")[r], w[5], 5 * c.noise_n / std::sqrt(n)) << "step " << r;
