@@ -40,9 +40,7 @@ Truth PolyTruth() {
              {MakeMonomial({{kTheta1, 2}}), -4e-4},
              {MakeMonomial({{kTheta2, 2}}), -3.5e-4},
              {MakeMonomial({{kDelta1, 2}}), -4e-4},
-             {MakeMonomial({{kDelta2, 2}}), -3.5e-4},
-             {MakeMonomial({{kEta1, 1}, {kTheta1, 2}}), 0.0}};  // degree 3: not in the basis, zero
-  t.terms.pop_back();
+             {MakeMonomial({{kDelta2, 2}}), -3.5e-4}};
   return t;
 }
 
