@@ -175,6 +175,9 @@ void CheckCompiled(const ModelFile& file, const double* aux) {
     }
     EXPECT_LT((S - fd).cwiseAbs().maxCoeff(), 1e-7 * (1 + S.cwiseAbs().maxCoeff())) << "at u = " << u.transpose();
     EXPECT_LT((S - S.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+    Mat6 S_alone;
+    ASSERT_TRUE(cw.Hessian(u, aux, e, &S_alone));
+    EXPECT_LT((S_alone - S).cwiseAbs().maxCoeff(), 1e-12 * (1 + S.cwiseAbs().maxCoeff()));
   }
 }
 

@@ -98,6 +98,7 @@ AllocStatus AllocatorBase::Allocate(const Vec6& w_cmd, double dt, AllocationResu
   // Effective box: actuator bounds, rate bounds around the previous command, faults.
   Step step;
   step.w_cmd = w_cmd;
+  step.t0 = t0;
   step.aux = model_.num_auxiliary() > 0 ? aux_ : nullptr;
   const bool dt_ok = dt >= 0 && !std::isnan(dt);
   for (int i = 0; i < 6; ++i) {
@@ -128,8 +129,9 @@ AllocStatus AllocatorBase::Allocate(const Vec6& w_cmd, double dt, AllocationResu
   for (int i = 0; i < 6; ++i) u[i] = std::clamp(std::isfinite(u[i]) ? u[i] : step.start[i], step.lo[i], step.hi[i]);
   out->u = u;
   out->iterations = o.iterations;
-  Vec6 w;
-  if (model_.Wrench(u.data(), step.aux, w.data()) != EvalStatus::kOk || !w.allFinite()) {
+  Vec6 w = o.achieved;
+  const bool reuse = o.has_achieved && u == o.u && w.allFinite();
+  if (!reuse && (model_.Wrench(u.data(), step.aux, w.data()) != EvalStatus::kOk || !w.allFinite())) {
     out->achieved.setZero();
     out->cost = 0;
     prev_ = u;

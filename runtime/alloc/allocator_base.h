@@ -7,6 +7,7 @@
 // bookkeeping of the result (clip to the box, achieved wrench, cost, saturation, status).
 // Backends implement Solve(); everything here is allocation-free after Configure().
 #include <array>
+#include <chrono>
 #include <string>
 
 #include "runtime/alloc/allocator.h"
@@ -27,11 +28,14 @@ class AllocatorBase : public Allocator {
   struct Step {
     Vec6 w_cmd, lo, hi, start;  // start: previous command, clipped into [lo, hi]
     const double* aux;
+    std::chrono::steady_clock::time_point t0;  // when Allocate() was entered
   };
   struct Outcome {
     Vec6 u;
     int iterations = 0;
     bool deadline_hit = false;
+    bool has_achieved = false;  // `achieved` holds the model's wrench at u (saves an evaluation)
+    Vec6 achieved = Vec6::Zero();
   };
   // Validates the config against the model (may allocate); call from the backend's factory.
   bool ConfigureBase(const ModelFile& model, const AllocatorConfig& config, std::string* error);

@@ -28,6 +28,7 @@ int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x_ou
     }
   }
   int it = 0;
+  bool factored = false;
   for (; it < 40; ++it) {
     // Minimiser over the free variables with the others held: a reduced SPD system, written
     // as a 6x6 one with identity rows for the held variables (no dynamic sizes).
@@ -47,6 +48,7 @@ int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x_ou
     }
     const Eigen::LLT<Mat6> llt(M);
     if (llt.info() != Eigen::Success) break;  // not convex on this set: keep the last iterate
+    factored = true;
     const Vec6 y = llt.solve(r);
     double alpha = 1;
     int block = -1, block_side = 0;
@@ -82,15 +84,14 @@ int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x_ou
   }
   for (int i = 0; i < 6; ++i) x[i] = std::clamp(x[i], l[i], h[i]);
   *x_out = x;
-  return it + 1;
+  return factored ? it + 1 : -1;
 }
 
 namespace {
 
-bool Evaluate(const BoxLmProblem& p, const Vec6& sqrt_w, const Vec6& u, Vec6* r, Mat6* J) {
-  Vec6 w;
-  if (!p.model->Eval(u, p.aux, &w, J, nullptr, nullptr)) return false;
-  *r = sqrt_w.cwiseProduct(w - p.w_cmd);
+bool Evaluate(const BoxLmProblem& p, const Vec6& sqrt_w, const Vec6& u, Vec6* w, Vec6* r, Mat6* J) {
+  if (!p.model->Eval(u, p.aux, w, J, nullptr, nullptr)) return false;
+  *r = sqrt_w.cwiseProduct(*w - p.w_cmd);
   return r->allFinite() && J->allFinite();
 }
 
@@ -108,10 +109,10 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
   BoxLmResult res;
   const Vec6 sqrt_w = p.weights.cwiseSqrt();
   Vec6 u = start.cwiseMax(p.lo).cwiseMin(p.hi);
-  Vec6 r;
+  Vec6 r, w_u;
   Mat6 J;
   res.u = u;
-  if (!Evaluate(p, sqrt_w, u, &r, &J)) {
+  if (!Evaluate(p, sqrt_w, u, &w_u, &r, &J)) {
     res.eval_failed = true;
     res.cost = std::numeric_limits<double>::infinity();
     return res;
@@ -126,12 +127,15 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
   bool newton = false;
   Mat6 H, Hgn;
   Vec6 g;
+  bool has_s = false;  // H holds the second-order part
   while (res.iterations < opt.max_iterations) {
     if (cost <= opt.cost_exact) {
       res.converged = true;
       break;
     }
-    if (std::chrono::steady_clock::now() >= opt.deadline) {
+    // The clock every fourth iteration (an iteration is ~0.5 us, a clock read a tenth of it).
+    if ((res.iterations & 3) == 0 && opt.deadline != std::chrono::steady_clock::time_point::max() &&
+        std::chrono::steady_clock::now() >= opt.deadline) {
       res.deadline_hit = true;
       break;
     }
@@ -142,10 +146,13 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
       g = Js.transpose() * r;
       Hgn = Js.transpose() * Js;
       H = Hgn;
-      Mat6 S, Jdummy;
-      Vec6 w, e = sqrt_w.cwiseProduct(r);
-      if (newton && cost > opt.newton_cost && p.model->Eval(u, p.aux, &w, &Jdummy, &e, &S))
+      has_s = false;
+      Mat6 S;
+      const Vec6 e = sqrt_w.cwiseProduct(r);
+      if (newton && cost > opt.newton_cost && p.model->Hessian(u, p.aux, e, &S)) {
         H += p.scale.asDiagonal() * S * p.scale.asDiagonal();
+        has_s = true;
+      }
       fresh = false;
     }
     const Vec6 l = (p.lo - u).cwiseQuotient(p.scale), h = (p.hi - u).cwiseQuotient(p.scale);
@@ -160,24 +167,17 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
       break;
     }
     const double dmax = std::max(Hgn.diagonal().maxCoeff(), 1e-300);
-    // Newton model (exact Hessian) where it is convex on the free variables, else Gauss-Newton.
-    const Mat6* Hm = &H;
-    Mat6 A;
-    for (int attempt = 0; attempt < 2; ++attempt) {
-      A = *Hm;
-      for (int i = 0; i < 6; ++i) A(i, i) += lambda * std::max(Hgn(i, i), 1e-9 * dmax) + 1e-15 * dmax;
-      // Convexity is needed on the variables the step can move: not fixed, and not held at a
-      // bound by a gradient pointing out of the box (the QP keeps those, unless it releases one).
-      Mat6 Af = A;
-      for (int i = 0; i < 6; ++i) {
-        const bool held = !(p.lo[i] < p.hi[i]) || (l[i] >= 0 && g[i] > 0) || (h[i] <= 0 && g[i] < 0);
-        if (held) Af.row(i).setZero(), Af.col(i).setZero(), Af(i, i) = 1;
-      }
-      if (Af.llt().info() == Eigen::Success) break;
-      Hm = &Hgn;
-    }
+    // Newton model (exact Hessian) where it is convex on the variables the step can move
+    // (BoxQp fails its first factorisation otherwise), else Gauss-Newton.
+    const Mat6* Hm = has_s ? &H : &Hgn;
     Vec6 d;
-    BoxQp(A, g, l, h, &d);
+    for (;;) {
+      Mat6 A = *Hm;
+      for (int i = 0; i < 6; ++i) A(i, i) += lambda * std::max(Hgn(i, i), 1e-9 * dmax) + 1e-15 * dmax;
+      if (BoxQp(A, g, l, h, &d) >= 0 || !has_s) break;
+      Hm = &Hgn;
+      has_s = false;
+    }
     const double pred = -(g.dot(d) + 0.5 * d.dot(*Hm * d));  // in units of f = 0.5 * cost
     ++res.iterations;
     if (!(pred > 0.5 * opt.rel_decrease_tol * cost) || d.cwiseAbs().maxCoeff() < opt.step_tol) {
@@ -185,14 +185,15 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
       break;
     }
     const Vec6 u_new = (u + p.scale.cwiseProduct(d)).cwiseMax(p.lo).cwiseMin(p.hi);
-    Vec6 r_new;
+    Vec6 r_new, w_new;
     Mat6 J_new;
-    const bool ok = Evaluate(p, sqrt_w, u_new, &r_new, &J_new);
+    const bool ok = Evaluate(p, sqrt_w, u_new, &w_new, &r_new, &J_new);
     const double cost_new = ok ? r_new.squaredNorm() : std::numeric_limits<double>::infinity();
     const double rho = 0.5 * (cost - cost_new) / pred;
     if (rho > 1e-4) {
       newton = newton || cost_new > 0.1 * cost;
       u = u_new;
+      w_u = w_new;
       r = r_new;
       J = J_new;
       cost = cost_new;
@@ -211,6 +212,7 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
     }
   }
   res.u = u;
+  res.w = w_u;
   res.cost = cost;
   return res;
 }

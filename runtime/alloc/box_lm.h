@@ -17,7 +17,8 @@ namespace flt {
 
 // min 0.5 x'Ax + b'x  s.t. l <= x <= h, l <= 0 <= h, A symmetric and positive definite on
 // the variables it frees (else it stops at the last feasible iterate, which never increases
-// the objective from x = 0). Variables with l == h stay there. Returns the iterations used.
+// the objective from x = 0). Variables with l == h stay there. Returns the iterations
+// used, or -1 when A is not positive definite on the starting free set (x is then 0).
 int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x) noexcept;
 
 struct BoxLmProblem {
@@ -50,6 +51,7 @@ struct BoxLmOptions {
 
 struct BoxLmResult {
   Vec6 u = Vec6::Zero();
+  Vec6 w = Vec6::Zero();  // the model's wrench at u
   double cost = 0;  // sum weight_i * e_i^2
   int iterations = 0;
   bool deadline_hit = false;

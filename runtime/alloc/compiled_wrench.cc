@@ -27,19 +27,42 @@ bool CompiledWrench::Build(const WrenchModel& model, std::string* error) {
   for (int p = 0; p < 6; ++p) {
     const Polynomial& poly = *src[p].poly;
     Part& part = parts_[p];
+    part = Part{};
     part.first = n;
-    part.count = poly.num_terms;
     part.odd = poly.odd_var < 0 ? -1 : map(poly.odd_var, src[p].y_axis);
     part.nout = src[p].nout;
     for (int k = 0; k < 2; ++k) part.out[k] = src[p].out[k], part.out_coef[k] = src[p].oc[k];
     for (int k = 0; k < poly.num_terms; ++k) {
+      const Monomial& m = poly.monomial[k];
+      const double c = poly.coef[k];
+      int degree = 0;
+      bool inputs_only = true;
+      for (int i = 0; i < m.num_factors; ++i) {
+        degree += m.pow[i];
+        inputs_only = inputs_only && m.var[i] < kNumInputs;
+      }
+      if (inputs_only && degree <= 2) {
+        const int a = m.num_factors > 0 ? map(m.var[0], src[p].y_axis) : 0;
+        if (degree == 0) {
+          part.c0 += c;
+        } else if (degree == 1) {
+          part.b[a] += c;
+        } else if (m.num_factors == 1) {
+          part.Q(a, a) += 2 * c;
+        } else {
+          const int b = map(m.var[1], src[p].y_axis);
+          part.Q(a, b) += c;
+          part.Q(b, a) += c;
+        }
+        continue;
+      }
       if (n >= kMaxAllTerms) {
         *error = "wrench model has too many terms";
         return false;
       }
-      const Monomial& m = poly.monomial[k];
+      ++part.count;
       Term& t = terms_[n++];
-      t.coef = poly.coef[k];
+      t.coef = c;
       t.nf = m.num_factors;
       for (int i = 0; i < m.num_factors; ++i) {
         if (m.pow[i] > kMaxPower) {
@@ -54,7 +77,32 @@ bool CompiledWrench::Build(const WrenchModel& model, std::string* error) {
     }
   }
   num_aux_ = model.num_auxiliary();
+  num_general_ = n;
   built_ = true;
+  return true;
+}
+
+bool CompiledWrench::Hessian(const Vec6& u, const double* aux, const Vec6& e, Mat6* S) const noexcept {
+  if (num_general_ > 0) {
+    Vec6 w;
+    Mat6 J;
+    return Eval(u, aux, &w, &J, &e, S);
+  }
+  if (!built_) return false;
+  S->setZero();
+  for (const Part& part : parts_) {
+    double lam = 0;
+    for (int o = 0; o < part.nout; ++o) lam += e[part.out[o]] * part.out_coef[o];
+    const bool flip = part.odd >= 0 && part.odd < kNumInputs && u[part.odd] < 0;
+    *S += (flip ? -lam : lam) * part.Q;
+    if (flip)  // entries mixing the odd variable with another keep lam (see Eval)
+      for (int b = 0; b < kNumInputs; ++b) {
+        if (b == part.odd) continue;
+        const double v = 2 * lam * part.Q(part.odd, b);
+        (*S)(part.odd, b) += v;
+        (*S)(b, part.odd) += v;
+      }
+  }
   return true;
 }
 
@@ -65,7 +113,8 @@ bool CompiledWrench::Eval(const Vec6& u, const double* aux, Vec6* w, Mat6* J, co
   constexpr int kOff = 2;
   double T[2 * kMaxVars][kMaxPower + 1 + kOff];
   double sgn[kMaxVars];
-  const int nv = kNumInputs + num_aux_;
+  for (int v = 0; v < kNumInputs; ++v) sgn[v] = u[v] < 0 ? -1.0 : 1.0;
+  const int nv = num_general_ > 0 ? kNumInputs + num_aux_ : 0;  // tables only for the term list
   for (int v = 0; v < nv; ++v) {
     const double x = v < kNumInputs ? u[v] : aux[v - kNumInputs];
     const double a = std::abs(x);
@@ -80,22 +129,37 @@ bool CompiledWrench::Eval(const Vec6& u, const double* aux, Vec6* w, Mat6* J, co
   w->setZero();
   J->setZero();
   if (hess) S->setZero();
-  double H[kNumInputs][kNumInputs];
   for (const Part& part : parts_) {
     const double s = part.odd >= 0 ? sgn[part.odd] : 1.0;
-    double val = 0, g[kMaxVars] = {};
-    double lam = 0;  // weight of this part's Hessian in S
+    double g[kMaxVars] = {};
+    // Second derivatives go straight into S, weighted by lam = sum_o e_out * out_coef and by
+    // the odd symmetry: s * P_ab, except s * s = 1 when exactly one of a, b is the odd variable.
+    double lam = 0;
     if (hess)
       for (int o = 0; o < part.nout; ++o) lam += (*e)[part.out[o]] * part.out_coef[o];
     const bool do_h = hess && lam != 0;
-    if (do_h)
-      for (auto& r : H)
-        for (double& v : r) v = 0;
+    const double lam_s = lam * s;
+    // Dense quadratic part.
+    Vec6 y = u;
+    if (part.odd >= 0 && part.odd < kNumInputs) y[part.odd] = std::abs(y[part.odd]);
+    const Vec6 qy = part.Q * y;
+    double val = part.c0 + part.b.dot(y) + 0.5 * y.dot(qy);
+    const Vec6 gy = part.b + qy;
+    if (do_h) {
+      *S += lam_s * part.Q;
+      if (s < 0 && part.odd >= 0 && part.odd < kNumInputs)  // mixed entries take lam, not lam * s
+        for (int b = 0; b < kNumInputs; ++b) {
+          if (b == part.odd) continue;
+          const double v = (lam - lam_s) * part.Q(part.odd, b);
+          (*S)(part.odd, b) += v;
+          (*S)(b, part.odd) += v;
+        }
+    }
     auto addh = [&](int a, int b, double v) {
-      if (a < kNumInputs && b < kNumInputs) {
-        H[a][b] += v;
-        if (a != b) H[b][a] += v;
-      }
+      if (a >= kNumInputs || b >= kNumInputs) return;
+      v *= (a == part.odd) != (b == part.odd) ? lam : lam_s;
+      (*S)(a, b) += v;
+      if (a != b) (*S)(b, a) += v;
     };
     for (int k = part.first; k < part.first + part.count; ++k) {
       const Term& t = terms_[k];
@@ -148,23 +212,17 @@ bool CompiledWrench::Eval(const Vec6& u, const double* aux, Vec6* w, Mat6* J, co
         }
       }
     }
-    // Odd part: value s*P, gradient s*P_i except P_v, Hessian s*P_ab unless exactly one of
-    // a, b is the odd variable.
+    // Odd part: value s*P, gradient s*P_i except P_v (the odd variable's own).
     val *= s;
-    for (int v = 0; v < kNumInputs; ++v)
+    for (int v = 0; v < kNumInputs; ++v) {
+      g[v] += gy[v];
       if (v != part.odd) g[v] *= s;
+    }
     for (int o = 0; o < part.nout; ++o) {
       const double co = part.out_coef[o];
       (*w)[part.out[o]] += co * val;
       for (int v = 0; v < kNumInputs; ++v) (*J)(part.out[o], v) += co * g[v];
     }
-    if (do_h)
-      for (int a = 0; a < kNumInputs; ++a)
-        for (int b = 0; b < kNumInputs; ++b) {
-          if (H[a][b] == 0) continue;
-          const bool mixed = (a == part.odd) != (b == part.odd);
-          (*S)(a, b) += lam * (mixed ? 1.0 : s) * H[a][b];
-        }
   }
   return true;
 }

@@ -24,7 +24,6 @@ class FastAllocator final : public AllocatorBase {
 
  private:
   Outcome Solve(const Step& s) noexcept override {
-    const auto t0 = std::chrono::steady_clock::now();
     BoxLmProblem p;
     p.model = &compiled_;
     p.aux = s.aux;
@@ -37,7 +36,7 @@ class FastAllocator final : public AllocatorBase {
     opt.max_iterations = config_.max_iterations;
     if (config_.deadline_us < 1e12) {  // larger (inf): no deadline
       const double ns = std::max(0.0, config_.deadline_us) * 1e3;
-      opt.deadline = t0 + std::chrono::nanoseconds(static_cast<long long>(ns));
+      opt.deadline = s.t0 + std::chrono::nanoseconds(static_cast<long long>(ns));
     }
     BoxLmResult best = SolveBoxLm(p, s.start, opt);
     Outcome o;
@@ -48,23 +47,37 @@ class FastAllocator final : public AllocatorBase {
     if (best.cost > attained_cost_ && !best.deadline_hit) {
       Vec6 seed = 0.5 * (s.lo + s.hi);
       if (linear_.ok()) linear_.Solve(s.w_cmd, s.lo, s.hi, &seed);
-      const BoxLmResult again = SolveBoxLm(p, seed, opt);
+      // A probe of two iterations decides: Gauss-Newton is near its basin's floor by then, so a
+      // restart still above the warm answer is in the same or a worse basin.
+      BoxLmOptions probe = opt;
+      probe.max_iterations = std::min(opt.max_iterations, kProbeIterations);
+      BoxLmResult again = SolveBoxLm(p, seed, probe);
+      if (!again.converged && !again.deadline_hit && again.cost < best.cost) {
+        BoxLmOptions rest = opt;
+        rest.max_iterations = opt.max_iterations - again.iterations;
+        const int used = again.iterations;
+        again = SolveBoxLm(p, again.u, rest);
+        again.iterations += used;
+      }
       o.iterations += again.iterations;
       if (again.cost < best.cost) best = again;
       best.deadline_hit = best.deadline_hit || again.deadline_hit;
       o.iterations += ContinuationRestart(p, s, opt, &best);
     }
     o.u = best.u;
+    o.has_achieved = !best.eval_failed;
+    o.achieved = best.w;
     o.deadline_hit = best.deadline_hit;
     return o;
   }
-  // A cold start (the box is wide: no rate bound binds, e.g. the first step or a long dt) can
-  // land in a poor corner of the box that neither the warm start nor the linear answer leaves.
+  // A cold start (the box is wide: most of an actuator's range, e.g. the first step or a long
+  // dt; a rate box at 100 Hz spans at most half the throttle range) can land in a poor corner
+  // of the box that neither the warm start nor the linear answer leaves.
   // Then solve in the box shrunk about its centre to 30 % and 70 % first and follow that path
   // to the full box, much as an interior-point method follows its central path.
   int ContinuationRestart(const BoxLmProblem& p, const Step& s, const BoxLmOptions& opt, BoxLmResult* best) noexcept {
     bool wide = false;
-    for (int i = 0; i < 6; ++i) wide = wide || s.hi[i] - s.lo[i] > 0.5 * scale_[i];
+    for (int i = 0; i < 6; ++i) wide = wide || s.hi[i] - s.lo[i] > 0.75 * scale_[i];
     if (!wide || best->cost <= attained_cost_ || best->deadline_hit) return 0;
     const Vec6 c = 0.5 * (s.lo + s.hi);
     BoxLmProblem q = p;
@@ -85,6 +98,7 @@ class FastAllocator final : public AllocatorBase {
     return iterations;
   }
 
+  static constexpr int kProbeIterations = 2;
   LinearBaseline linear_;
   CompiledWrench compiled_;
   double attained_cost_ = 0;
