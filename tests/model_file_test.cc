@@ -39,7 +39,9 @@ TEST(ModelFile, RoundTrip) {
 }
 
 TEST(ModelFile, RefusesWhatTheRuntimeCannotTrust) {
-  EXPECT_NE(ParseErr("{").find("not valid JSON"), std::string::npos);
+  // A syntax error names file, line and column (the parser stops at the 'x' on line 2).
+  EXPECT_EQ(ParseErr("{\n  x").rfind("m.json:2:3: JSON syntax error", 0), 0u) << ParseErr("{\n  x");
+  EXPECT_NE(ParseErr("{").find("JSON syntax error"), std::string::npos);
   EXPECT_NE(ParseErr(R"({"format": "other", "version": 1})").find("not a model file"), std::string::npos);
   EXPECT_NE(ParseErr(R"({"format": "float-wrench-model", "version": 7, "components": {}})").find("unsupported version 7"),
             std::string::npos);

@@ -1,6 +1,7 @@
 #include "ident/report/findings.h"
 
 #include "runtime/io/atomic_file.h"
+#include "runtime/io/json_text.h"
 
 namespace flt::report {
 
@@ -47,12 +48,7 @@ double Number(const nlohmann::json& j, const char* key) {
 bool ParseFindings(const std::string& text, const std::string& source, std::vector<Finding>* out, std::string* error) {
   out->clear();
   nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    *error = source + ": not valid JSON: " + e.what();
-    return false;
-  }
+  if (!ParseJsonText(text, source, &j, error)) return false;
   if (!j.is_object() || !j.contains("findings") || !j["findings"].is_array()) {
     *error = source + ": expected an object with a \"findings\" array (float-ident diagnose --json)";
     return false;

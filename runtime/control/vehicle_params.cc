@@ -5,25 +5,12 @@
 #include <set>
 
 #include "runtime/io/atomic_file.h"
+#include "runtime/io/json_text.h"
 
 namespace flt {
 namespace {
 
 using nlohmann::json;
-
-// Line and column (1-based) of a byte offset, for JSON syntax errors.
-std::string Where(const std::string& text, const std::string& source, size_t byte) {
-  int line = 1, col = 1;
-  for (size_t i = 0; i < byte && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      col = 1;
-    } else {
-      ++col;
-    }
-  }
-  return source + ":" + std::to_string(line) + ":" + std::to_string(col);
-}
 
 class Reader {
  public:
@@ -82,12 +69,7 @@ class Reader {
 bool ParseVehicleParams(const std::string& text, const std::string& source, VehicleParams* out,
                         std::string* error) {
   json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    *error = Where(text, source, e.byte > 0 ? e.byte - 1 : 0) + ": JSON syntax error: " + e.what();
-    return false;
-  }
+  if (!ParseJsonText(text, source, &doc, error)) return false;
   VehicleParams p;
   Reader r(source, error);
   r.Keys(doc, "vehicle", {"format", "version", "comment", "mass_kg", "inertia_kgm2", "gravity",

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "runtime/io/atomic_file.h"
+#include "runtime/io/json_text.h"
 
 namespace flt {
 
@@ -78,12 +79,7 @@ bool ParseModelDocument(json& doc, const std::string& source, ModelFile* out, st
 bool ParseModelFile(std::string_view text, const std::string& source, ModelFile* out, std::string* error) {
   *out = ModelFile{};
   json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    *error = source + ": not valid JSON: " + e.what();
-    return false;
-  }
+  if (!ParseJsonText(text, source, &doc, error)) return false;
   try {
     return ParseModelDocument(doc, source, out, error);
   } catch (const json::exception& e) {  // a value of an unexpected type deep inside
