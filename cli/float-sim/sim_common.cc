@@ -33,4 +33,27 @@ bool LoadSimInputs(std::string* model_path, std::string* params_path, ModelFile*
   return LoadVehicleParams(*params_path, params, error);
 }
 
+void AddFlightSetupOptions(CLI::App* c, FlightSetupArgs* a) {
+  c->add_option("--model,-m", a->model, "wrench model JSON (default: data/model.json)");
+  c->add_option("--params,-p", a->params, "vehicle parameters JSON (default: data/vehicle.json)");
+  c->add_option("--seed", a->seed, "noise seed (same seed -> same log)")->capture_default_str();
+  c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")->capture_default_str();
+  c->add_flag("--short", a->short_run, "shortened scenario variants (as the tests fly them)");
+  c->add_option("--pitch-deg", a->pitch_deg, "pitch-transition amplitude, deg (paper: 20)")->capture_default_str();
+  c->add_option("--tether-z", a->tether_z, "tether hook height in the body frame, m")->capture_default_str();
+}
+
+bool LoadFlightSetup(const FlightSetupArgs& a, FlightSetup* out, std::string* error) {
+  out->model_path = a.model;
+  out->params_path = a.params;
+  if (!LoadSimInputs(&out->model_path, &out->params_path, &out->model, &out->params, error)) return false;
+  out->scenario.short_run = a.short_run;
+  out->scenario.pitch_deg = a.pitch_deg;
+  out->scenario.tether_attach_z = a.tether_z;
+  out->flight.seed = a.seed;
+  out->flight.log = false;
+  out->flight.allocator = sim::DefaultAllocatorFactory(a.backend);
+  return true;
+}
+
 }  // namespace flt::cli

@@ -4,40 +4,30 @@
 #include "cli/commands.h"
 #include "cli/float-sim/sim_common.h"
 #include "runtime/io/atomic_file.h"
-#include "sim/flight/flight_sim.h"
 
 namespace flt::cli {
 namespace {
 
 struct RunArgs {
-  std::string scenario, controller = "proposed", model, params, json, log;
-  std::string backend = "fast";
-  uint64_t seed = 1;
-  bool short_run = false, no_timing = false;
-  double pitch_deg = 12.0, tether_z = -0.02;
+  FlightSetupArgs setup;
+  std::string scenario, controller = "proposed", json, log;
+  bool no_timing = false;
 };
 
 int Run(const RunArgs& a) {
   const std::string cmd = "run";
-  ModelFile model;
-  VehicleParams params;
-  std::string model_path = a.model, params_path = a.params, error;
-  if (!LoadSimInputs(&model_path, &params_path, &model, &params, &error)) return Fail(cmd, error);
-  sim::ScenarioOptions so;
-  so.short_run = a.short_run;
-  so.pitch_deg = a.pitch_deg;
-  so.tether_attach_z = a.tether_z;
+  FlightSetup su;
+  std::string error;
+  if (!LoadFlightSetup(a.setup, &su, &error)) return Fail(cmd, error);
   sim::Scenario sc;
-  if (!sim::MakeScenario(a.scenario, so, &sc, &error)) return Fail(cmd, error);
+  if (!sim::MakeScenario(a.scenario, su.scenario, &sc, &error)) return Fail(cmd, error);
   ControllerKind kind;
   if (!ParseControllerKind(a.controller, &kind, &error)) return Fail(cmd, error);
-  sim::FlightOptions fo;
-  fo.seed = a.seed;
+  sim::FlightOptions fo = su.flight;
   fo.log = !a.log.empty();
   fo.log_timing = !a.no_timing;
-  fo.allocator = sim::DefaultAllocatorFactory(a.backend);
   sim::FlightResult r;
-  if (!sim::RunFlight(sc, kind, params, model, fo, &r, &error)) return Fail(cmd, error);
+  if (!sim::RunFlight(sc, kind, su.params, su.model, fo, &r, &error)) return Fail(cmd, error);
   std::printf("%s with %s (allocator %s): %s\n", r.scenario.c_str(), r.controller.c_str(),
               r.allocator.c_str(), r.success ? "success" : "FAILURE");
   if (!r.success) std::printf("  %s\n", r.failure.c_str());
@@ -48,8 +38,8 @@ int Run(const RunArgs& a) {
   if (!a.log.empty()) {
     std::vector<std::string> comments = {
         "float-sim flight log: scenario " + r.scenario + ", controller " + r.controller +
-            ", allocator " + r.allocator + ", seed " + std::to_string(a.seed),
-        "model " + model_path + ", vehicle " + params_path,
+            ", allocator " + r.allocator + ", seed " + std::to_string(a.setup.seed),
+        "model " + su.model_path + ", vehicle " + su.params_path,
         "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; truth state (not the estimate)"};
     if (!WriteFileAtomically(a.log, FormatCsv(r.log, comments), &error)) return Fail(cmd, error);
   }
@@ -70,20 +60,11 @@ void AddRun(CLI::App& app, int* status) {
   c->add_option("scenario", a->scenario, "scenario name")->required();
   c->add_option("--controller,-c", a->controller, "lca | l1-lca | nlca | proposed")
       ->capture_default_str();
-  c->add_option("--model,-m", a->model, "wrench model JSON (default: data/model.json)");
-  c->add_option("--params,-p", a->params, "vehicle parameters JSON (default: data/vehicle.json)");
+  AddFlightSetupOptions(c, &a->setup);
   c->add_option("--json", a->json, "write the run's metrics as JSON (DESIGN.md contract)");
   c->add_option("--log", a->log, "write the flight log CSV");
-  c->add_option("--seed", a->seed, "noise seed (same seed -> same log)")->capture_default_str();
-  c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")
-      ->capture_default_str();
-  c->add_flag("--short", a->short_run, "shortened scenario variant (as the tests fly it)");
   c->add_flag("--no-timing", a->no_timing,
               "leave the wall-clock solve_us column out of the log (byte-identical logs)");
-  c->add_option("--pitch-deg", a->pitch_deg, "pitch-transition amplitude, deg (paper: 20)")
-      ->capture_default_str();
-  c->add_option("--tether-z", a->tether_z, "tether hook height in the body frame, m")
-      ->capture_default_str();
   c->callback([a, status] { *status = Run(*a); });
 }
 FLT_REGISTER_COMMAND(AddRun);

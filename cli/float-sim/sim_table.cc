@@ -7,17 +7,14 @@
 #include "cli/commands.h"
 #include "cli/float-sim/sim_common.h"
 #include "runtime/io/atomic_file.h"
-#include "sim/flight/flight_sim.h"
 
 namespace flt::cli {
 namespace {
 
 struct TableArgs {
-  std::string model, params, json, backend = "fast";
+  FlightSetupArgs setup;
+  std::string json;
   std::vector<std::string> scenarios;
-  uint64_t seed = 1;
-  bool short_run = false;
-  double pitch_deg = 12.0, tether_z = -0.02;
 };
 
 std::string Cell(double v) {
@@ -37,20 +34,16 @@ struct Check {
 
 int Table(const TableArgs& a) {
   const std::string cmd = "table";
-  ModelFile model;
-  VehicleParams params;
-  std::string model_path = a.model, params_path = a.params, error;
-  if (!LoadSimInputs(&model_path, &params_path, &model, &params, &error)) return Fail(cmd, error);
+  FlightSetup su;
+  std::string error;
+  if (!LoadFlightSetup(a.setup, &su, &error)) return Fail(cmd, error);
+  const ModelFile& model = su.model;
   std::vector<std::string> names = a.scenarios.empty() ? sim::ScenarioNames() : a.scenarios;
-  sim::ScenarioOptions so;
-  so.short_run = a.short_run;
-  so.pitch_deg = a.pitch_deg;
-  so.tether_attach_z = a.tether_z;
   nlohmann::ordered_json all = nlohmann::ordered_json::array();
   std::map<std::string, std::map<std::string, sim::FlightResult>> res;
-  std::printf("float-sim table: model %s, vehicle %s, seed %llu%s\n", model_path.c_str(),
-              params_path.c_str(), static_cast<unsigned long long>(a.seed),
-              a.short_run ? ", short variants" : "");
+  std::printf("float-sim table: model %s, vehicle %s, seed %llu%s\n", su.model_path.c_str(),
+              su.params_path.c_str(), static_cast<unsigned long long>(a.setup.seed),
+              a.setup.short_run ? ", short variants" : "");
   std::printf("each cell: simulation / paper (-- where the paper reports none)\n");
   if (!model.extra.contains("linear_baseline"))
     std::printf("note: the model has no \"linear_baseline\", so lca and l1-lca fly the stand-in linear "
@@ -58,7 +51,7 @@ int Table(const TableArgs& a) {
                 "float-ident fit to get it\n");
   for (const auto& name : names) {
     sim::Scenario sc;
-    if (!sim::MakeScenario(name, so, &sc, &error)) return Fail(cmd, error);
+    if (!sim::MakeScenario(name, su.scenario, &sc, &error)) return Fail(cmd, error);
     std::printf("\n%s: %s\n", sc.name.c_str(), sc.summary.c_str());
     std::printf("  %-9s %-8s %-8s", "controller", "status", "(paper)");
     for (const auto& m : sc.table_metrics) std::printf(" %22s", m.c_str());
@@ -66,12 +59,8 @@ int Table(const TableArgs& a) {
     for (const char* cname : kControllerNames) {
       ControllerKind kind;
       ParseControllerKind(cname, &kind, &error);
-      sim::FlightOptions fo;
-      fo.seed = a.seed;
-      fo.log = false;
-      fo.allocator = sim::DefaultAllocatorFactory(a.backend);
       sim::FlightResult r;
-      if (!sim::RunFlight(sc, kind, params, model, fo, &r, &error)) return Fail(cmd, name + ": " + error);
+      if (!sim::RunFlight(sc, kind, su.params, model, su.flight, &r, &error)) return Fail(cmd, name + ": " + error);
       const auto pit = sc.paper.find(cname);
       const std::string pstatus = pit == sc.paper.end() ? "--" : pit->second.status;
       std::printf("  %-10s %-8s %-8s", cname, r.success ? "success" : "FAILURE", pstatus.c_str());
@@ -157,15 +146,9 @@ void AddTable(CLI::App& app, int* status) {
       "numbers (Tables I and II, Section VII) and check the paper's qualitative claims.\n"
       "  float-sim table --model data/model.json\n"
       "  float-sim table --scenario 8-shape --scenario payload-200g --json table.json");
-  c->add_option("--model,-m", a->model, "wrench model JSON (default: data/model.json)");
-  c->add_option("--params,-p", a->params, "vehicle parameters JSON (default: data/vehicle.json)");
+  AddFlightSetupOptions(c, &a->setup);
   c->add_option("--scenario,-s", a->scenarios, "only these scenarios (repeatable)");
   c->add_option("--json", a->json, "write every run and the checks as JSON");
-  c->add_option("--seed", a->seed, "noise seed")->capture_default_str();
-  c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")->capture_default_str();
-  c->add_flag("--short", a->short_run, "shortened scenario variants (as the tests fly them)");
-  c->add_option("--pitch-deg", a->pitch_deg, "pitch-transition amplitude, deg (paper: 20)")->capture_default_str();
-  c->add_option("--tether-z", a->tether_z, "tether hook height in the body frame, m")->capture_default_str();
   c->callback([a, status] { *status = Table(*a); });
 }
 FLT_REGISTER_COMMAND(AddTable);
