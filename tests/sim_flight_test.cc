@@ -94,11 +94,12 @@ TEST(TruthPlant, BatterySagsWithLoadAndTime) {
 }
 
 FlightResult Fly(const std::string& scenario, const std::string& controller, uint64_t seed,
-                 bool log = true) {
+                 bool log = true, const ModelFile* model_override = nullptr) {
   ModelFile model;
   VehicleParams params;
   std::string err;
   EXPECT_TRUE(test::LoadSimTestInputs(&model, &params, &err)) << err;
+  if (model_override) model = *model_override;
   ScenarioOptions so;
   so.short_run = true;
   Scenario sc;
@@ -166,6 +167,62 @@ TEST(FlightSim, HoverHoldsWithEveryEffectOffAndNoNoise) {
   EXPECT_TRUE(r.success);
   EXPECT_LT(r.metrics.at("pos_rmse_mm"), 5.0);
   EXPECT_LT(r.metrics.at("max_tilt_deg"), 0.5);
+}
+
+// The shipped model with Fz extended by k * (vbat - 16 V), as diagnose would extend it.
+ModelFile WithBatteryTerm(double k, const std::string& channel = "vbat") {
+  ModelFile model;
+  VehicleParams params;
+  std::string err;
+  EXPECT_TRUE(test::LoadSimTestInputs(&model, &params, &err)) << err;
+  VariableInfo v;
+  v.name = channel;
+  v.unit = "V";
+  v.seen_min = 14.8;
+  v.seen_max = 16.8;
+  const int idx = model.add_auxiliary(v);
+  auto& terms = model.components.at("Fz").terms;
+  TermInfo t;
+  t.monomial = MakeMonomial({{idx, 1}});
+  t.coef = k;
+  terms.push_back(t);
+  for (auto& c : terms)
+    if (c.monomial.num_factors == 0) c.coef -= 16.0 * k;
+  return model;
+}
+
+TEST(FlightSim, ExtendedModelGetsTheBatteryVoltageEveryStep) {
+  // With k = 0 the extension changes nothing: the flight must be the same as with the shipped
+  // model, which proves the channel reaches the allocator (else every step fails).
+  const ModelFile zero = WithBatteryTerm(0.0), strong = WithBatteryTerm(0.8);
+  const FlightResult base = Fly("long-hover", "nlca", 3, true);
+  const FlightResult same = Fly("long-hover", "nlca", 3, true, &zero);
+  EXPECT_EQ(FormatCsv(base.log), FormatCsv(same.log));
+  // A real dependence on vbat changes the throttle the allocator picks as the battery sags.
+  const FlightResult moved = Fly("long-hover", "nlca", 3, true, &strong);
+  ASSERT_TRUE(moved.success);
+  const auto& st = moved.log.col("alloc_status");
+  for (double v : st) ASSERT_NE(static_cast<int>(v), static_cast<int>(AllocStatus::kMissingAuxiliary));
+  const auto& eb = base.log.col("u_eta1");
+  const auto& em = moved.log.col("u_eta1");
+  double diff = 0;
+  for (size_t i = 0; i < eb.size(); ++i) diff = std::max(diff, std::abs(eb[i] - em[i]));
+  EXPECT_GT(diff, 1e-4);
+}
+
+TEST(FlightSim, AuxiliaryChannelTheSimulatorCannotMeasureIsNamed) {
+  ModelFile model = WithBatteryTerm(0.1, "temp");
+  VehicleParams params;
+  std::string err;
+  ASSERT_TRUE(LoadVehicleParams(std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json", &params, &err)) << err;
+  Scenario sc;
+  ASSERT_TRUE(MakeScenario("long-hover", ScenarioOptions{}, &sc, &err)) << err;
+  ControllerKind kind;
+  ASSERT_TRUE(ParseControllerKind("nlca", &kind, &err)) << err;
+  FlightResult r;
+  EXPECT_FALSE(RunFlight(sc, kind, params, model, FlightOptions{}, &r, &err));
+  EXPECT_NE(err.find("'temp'"), std::string::npos) << err;
+  EXPECT_NE(err.find("vbat"), std::string::npos) << err;
 }
 
 TEST(FlightSim, UnknownScenarioAndControllerAreClearErrors) {

@@ -52,9 +52,19 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   res.controller = kind.name;
   WrenchModel wm;
   if (!wm.Configure(model, error)) return false;
-  if (wm.num_auxiliary() > 0) {
-    *error = "the flight simulator does not yet feed auxiliary channels to an extended model";
-    return false;
+  // An extended model's auxiliary channels, fed to the allocator every step as the vehicle
+  // measures them (from the plant, without sensor noise).
+  enum class AuxSource { kVbat, kHeightUpper, kHeightLower };
+  std::vector<AuxSource> aux_src;
+  for (const VariableInfo& v : model.auxiliary) {
+    if (v.name == "vbat") aux_src.push_back(AuxSource::kVbat);
+    else if (v.name == "h_upper") aux_src.push_back(AuxSource::kHeightUpper);
+    else if (v.name == "h_lower") aux_src.push_back(AuxSource::kHeightLower);
+    else {
+      *error = "the model uses the auxiliary channel '" + v.name +
+               "', which the simulator does not measure (it measures vbat [V], h_upper and h_lower [m])";
+      return false;
+    }
   }
   // Controller and allocator.
   AllocatorConfig acfg;
@@ -86,7 +96,14 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   BodyState s0;
   s0.p = ref.p;
   s0.q = Quat(ref.R);
-  const Vec6 u0 = HoverCommand(wm, params.mass_kg * params.gravity);
+  // Initial trim; an extended model is trimmed at the middle of the auxiliary ranges it was
+  // fitted on (the controller takes over from the first step).
+  double aux_trim[kMaxVars] = {};
+  for (size_t i = 0; i < model.auxiliary.size(); ++i) {
+    const VariableInfo& v = model.auxiliary[i];
+    aux_trim[i] = std::isfinite(v.seen_min) && std::isfinite(v.seen_max) ? 0.5 * (v.seen_min + v.seen_max) : 0.0;
+  }
+  const Vec6 u0 = HoverCommand(wm, params.mass_kg * params.gravity, aux_trim);
   plant.Reset(s0, u0);
   const double dt = 1.0 / opt.physics_hz;
   const int sub = static_cast<int>(std::lround(opt.physics_hz / params.control_rate_hz));
@@ -152,6 +169,7 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
 
   FlightTrace tr;
   ControlOutput co;
+  double aux_now[kMaxVars] = {};  // read by the allocator until the next SetAuxiliary
   Vec6 u_cmd = u0;
   const int steps = static_cast<int>(std::floor(sc.duration_s * params.control_rate_hz + 1e-9)) + 1;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -160,6 +178,13 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
     const double t = k / params.control_rate_hz;
     sc.reference(t, &ref);
     const ControlState xe = est.Measure();
+    if (!aux_src.empty()) {
+      for (size_t i = 0; i < aux_src.size(); ++i)
+        aux_now[i] = aux_src[i] == AuxSource::kVbat          ? plant.vbat()
+                     : aux_src[i] == AuxSource::kHeightUpper ? plant.height_upper()
+                                                             : plant.height_lower();
+      ctrl.SetAuxiliary(aux_now, static_cast<int>(aux_src.size()));
+    }
     const auto c0 = std::chrono::steady_clock::now();
     const ControlStatus cs = ctrl.Step(xe, ref, &co);
     const double step_us =

@@ -87,7 +87,7 @@ class StandIn : public Allocator {
 
 }  // namespace
 
-Vec6 HoverCommand(const WrenchModel& model, double fz) {
+Vec6 HoverCommand(const WrenchModel& model, double fz, const double* aux) {
   // Equal throttles by bisection on Fz, then trim eta2 - eta1 for zero yaw torque (Newton).
   Vec6 u = Vec6::Zero();
   for (int pass = 0; pass < 20; ++pass) {
@@ -95,7 +95,7 @@ Vec6 HoverCommand(const WrenchModel& model, double fz) {
     Mat6 J;
     u[0] = std::clamp(u[0], 0.0, 1.0);
     if (u[0] == 0) u << 0.5, 0.5, 0, 0, 0, 0;
-    model.WrenchJacobian(u, nullptr, &w, &J);
+    if (model.WrenchJacobian(u, aux, &w, &J) != EvalStatus::kOk) return (Vec6() << 0.5, 0.5, 0, 0, 0, 0).finished();
     Eigen::Matrix2d A;
     A << J(2, 0), J(2, 1), J(5, 0), J(5, 1);
     const Eigen::Vector2d r(fz - w[2], -w[5]);
@@ -110,6 +110,11 @@ std::unique_ptr<Allocator> MakeStandInAllocator(const std::string& kind, const M
                                                 const AllocatorConfig& config, std::string* error) {
   WrenchModel m;
   if (!m.Configure(model, error)) return nullptr;
+  if (m.num_auxiliary() > 0) {
+    *error = "the stand-in allocators do not take auxiliary channels; fly this model with the lca/fast/ipopt "
+             "backends (lca needs the model's \"linear_baseline\": refit with float-ident fit)";
+    return nullptr;
+  }
   if (kind != "linear" && kind != "nonlinear") {
     *error = "stand-in allocator is 'linear' or 'nonlinear', not '" + kind + "'";
     return nullptr;

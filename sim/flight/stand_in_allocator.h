@@ -8,6 +8,7 @@
 //  - "nonlinear": projected Gauss-Newton on the identified model (a few iterations,
 //    warm-started at the previous command).
 // Both report the model-predicted achieved wrench at u (the linear one: its own linear model).
+// Neither takes auxiliary channels: a model that uses them is refused.
 #include <memory>
 #include <string>
 
@@ -17,7 +18,8 @@ namespace flt::sim {
 
 std::unique_ptr<Allocator> MakeStandInAllocator(const std::string& kind, const ModelFile& model,
                                                 const AllocatorConfig& config, std::string* error);
-// Hover command for a body force demand fz (N) with zero deflections, on the model.
-Vec6 HoverCommand(const WrenchModel& model, double fz);
+// Hover command for a body force demand fz (N) with zero deflections, on the model (aux: the
+// model's auxiliary values, may be null when it has none).
+Vec6 HoverCommand(const WrenchModel& model, double fz, const double* aux = nullptr);
 
 }  // namespace flt::sim
