@@ -20,6 +20,7 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/ident/io/bench_log.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/csv_table.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/atomic_file.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/json_text.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/model_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc)
 target_include_directories(float_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR})
