@@ -1,12 +1,49 @@
 #include "runtime/alloc/box_lm.h"
 
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace flt {
+
+namespace {
+
+// Cholesky factorisation and solve of a 6x6 SPD system in plain loops of fixed trip count,
+// which the compiler unrolls: in this solver's inner loop it took a quarter of the time of
+// Eigen::LLT<Mat6> (whose solve goes through the general triangular-solve path). False when
+// a pivot is not positive (M is not positive definite).
+bool SolveSpd6(const Mat6& M, const Vec6& r, Vec6* x) noexcept {
+  double L[6][6] = {};
+  double inv_diag[6];
+  for (int j = 0; j < 6; ++j) {
+    double d = M(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0)) return false;
+    const double ljj = std::sqrt(d);
+    L[j][j] = ljj;
+    inv_diag[j] = 1.0 / ljj;
+    for (int i = j + 1; i < 6; ++i) {
+      double v = M(i, j);
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v * inv_diag[j];
+    }
+  }
+  double z[6];
+  for (int i = 0; i < 6; ++i) {
+    double v = r[i];
+    for (int k = 0; k < i; ++k) v -= L[i][k] * z[k];
+    z[i] = v * inv_diag[i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    double v = z[i];
+    for (int k = i + 1; k < 6; ++k) v -= L[k][i] * (*x)[k];
+    (*x)[i] = v * inv_diag[i];
+  }
+  return true;
+}
+
+}  // namespace
 
 int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x_out) noexcept {
   // state: 0 free, -1 at lower bound, +1 at upper bound, 2 fixed (l == h)
@@ -46,10 +83,9 @@ int BoxQp(const Mat6& A, const Vec6& b, const Vec6& l, const Vec6& h, Vec6* x_ou
       M(c, c) = 1;
       r[c] = x[c];
     }
-    const Eigen::LLT<Mat6> llt(M);
-    if (llt.info() != Eigen::Success) break;  // not convex on this set: keep the last iterate
+    Vec6 y;
+    if (!SolveSpd6(M, r, &y)) break;  // not convex on this set: keep the last iterate
     factored = true;
-    const Vec6 y = llt.solve(r);
     double alpha = 1;
     int block = -1, block_side = 0;
     for (int i = 0; i < 6; ++i) {
