@@ -59,8 +59,10 @@ TEST(ModelFile, RefusesWhatTheRuntimeCannotTrust) {
   EXPECT_NE(ParseErr(Minimal(R"({"Fz": {"r2": 1, "rmse": 0, "n": 1, "terms": [{"monomial": "eta1^9", "coef": 1}]}})"))
                 .find("bad power"),
             std::string::npos);
-  // A number too large for a double is not finite.
-  EXPECT_NE(ParseErr(Minimal(R"({"Fz": {"r2": 1, "rmse": 0, "n": 1, "terms": [{"monomial": "eta1", "coef": 1e999}]}})")).size(), 0u);
+  // A number too large for a double is refused where it stands.
+  const std::string big = Minimal(R"({"Fz": {"r2": 1, "rmse": 0, "n": 1, "terms": [{"monomial": "eta1", "coef": 1e999}]}})");
+  const std::string col = std::to_string(big.find("1e999") + 1);
+  EXPECT_EQ(ParseErr(big).rfind("m.json:1:" + col + ": JSON number error: number overflow", 0), 0u) << ParseErr(big);
 }
 
 TEST(WrenchModel, RefusesIncompleteModelsAndMissingAuxiliaries) {

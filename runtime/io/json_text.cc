@@ -26,6 +26,16 @@ bool ParseJsonText(std::string_view text, const std::string& source, nlohmann::j
     const size_t colon = why.find(": ", why.find("column"));
     if (colon != std::string::npos) why = why.substr(colon + 2);
     *error = JsonPosition(text, source, e.byte > 0 ? e.byte - 1 : 0) + ": JSON syntax error: " + why;
+  } catch (const nlohmann::json::out_of_range& e) {
+    // A number too large for a double ("number overflow parsing '1e999'"): the exception has
+    // no position, so find the quoted literal in the text.
+    const std::string why = e.what();
+    const size_t a = why.find('\''), b = why.rfind('\'');
+    size_t at = std::string_view::npos;
+    if (a != std::string::npos && b > a + 1) at = text.find(why.substr(a + 1, b - a - 1));
+    const size_t tag = why.find("] ");
+    *error = (at == std::string_view::npos ? source : JsonPosition(text, source, at)) +
+             ": JSON number error: " + (tag == std::string::npos ? why : why.substr(tag + 2));
   } catch (const nlohmann::json::exception& e) {
     *error = source + ": not valid JSON: " + e.what();
   }
