@@ -18,8 +18,8 @@ using internal::WithUnit;
 
 namespace {
 
-const char* kBefore = "#1f5fa8";
-const char* kAfter = "#d1495b";
+const char* kBefore = kBlue;
+const char* kAfter = kRed;
 
 // What else diagnose says about a finding (hypothesis, test statistics, alternatives), shown as
 // it is in the file so that no field is lost on the way to the reader.

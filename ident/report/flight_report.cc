@@ -11,9 +11,18 @@ namespace flt::report {
 
 namespace {
 
+// A panel over the flight's time span.
+Plot TimePlot(const std::vector<double>& t, const std::string& ylabel) {
+  Plot p;
+  p.xlabel = "t [s]";
+  p.xmin = t.front();
+  p.xmax = t.back();
+  p.ylabel = ylabel;
+  return p;
+}
+
 const char* kW[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
 const char* kU[6] = {"eta1", "eta2", "theta1", "theta2", "delta1", "delta2"};
-const char* kPalette[6] = {"#1f5fa8", "#d1495b", "#2e8540", "#e07b00", "#6f42c1", "#57606a"};
 
 std::string UtcNow() {
   std::time_t t = std::time(nullptr);
@@ -208,30 +217,22 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     p.ylabel = "y [m]";
     p.square = true;
     p.key = "top right";
-    if (has_ref) p.series.push_back(Line("reference", table.col("x_ref"), table.col("y_ref"), "#57606a", 2, 1.4));
-    p.series.push_back(Line("flown", x, y, "#1f5fa8", 0, 1.8));
+    if (has_ref) p.series.push_back(Line("reference", table.col("x_ref"), table.col("y_ref"), kGrey, 2, 1.4));
+    p.series.push_back(Line("flown", x, y, kBlue, 0, 1.8));
     page.Figure(SinglePlot(p, 520, 480), "Top view of the flown trajectory against the reference.");
   }
   {
-    Plot p;
+    Plot p = TimePlot(t, "z [m]");
     p.title = "Altitude";
-    p.xlabel = "t [s]";
-    p.xmin = t.front();
-    p.xmax = t.back();
-    p.ylabel = "z [m]";
     p.key = "bottom right";
-    if (has_ref) p.series.push_back(Line("reference", t, table.col("z_ref"), "#57606a", 2, 1.4));
-    p.series.push_back(Line("flown", t, z, "#1f5fa8", 0, 1.8));
+    if (has_ref) p.series.push_back(Line("reference", t, table.col("z_ref"), kGrey, 2, 1.4));
+    p.series.push_back(Line("flown", t, z, kBlue, 0, 1.8));
     page.Figure(SinglePlot(p, 620, 480), "Altitude against its reference.");
   }
   page.EndGrid();
   if (has_ref) {
-    Plot p;
+    Plot p = TimePlot(t, "error [mm]");
     p.title = "Position error";
-    p.xlabel = "t [s]";
-    p.xmin = t.front();
-    p.xmax = t.back();
-    p.ylabel = "error [mm]";
     p.min_yspan = 1;
     p.key = "top right";
     p.zero_line = true;
@@ -246,26 +247,18 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     std::vector<Plot> panels;
     const char* names[3] = {"roll", "pitch", "yaw"};
     for (int k = 0; k < 3; ++k) {
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = std::string(names[k]) + " [deg]";
+      Plot p = TimePlot(t, std::string(names[k]) + " [deg]");
       p.min_yspan = 1;
       p.key = "top right";
-      if (has_qref) p.series.push_back(Line("reference", t, rpy_ref[k], "#57606a", 2, 1.4));
+      if (has_qref) p.series.push_back(Line("reference", t, rpy_ref[k], kGrey, 2, 1.4));
       p.series.push_back(Line("flown", t, rpy[k], kPalette[k], 0, 1.6));
       panels.push_back(p);
     }
     if (!att_err.empty()) {
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = "attitude error [deg]";
+      Plot p = TimePlot(t, "attitude error [deg]");
       p.min_yspan = 0.5;
       p.key = "";
-      p.series.push_back(Line("", t, att_err, "#1b1f24", 0, 1.4));
+      p.series.push_back(Line("", t, att_err, kInk, 0, 1.4));
       panels.push_back(p);
     }
     page.Figure(PanelGrid(panels, 2, 1100, 300, "Attitude (ZYX Euler angles)"),
@@ -281,15 +274,11 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     for (int k = 0; k < 6; ++k) {
       const std::string c = std::string("u_") + kU[k];
       if (!table.has(c)) continue;
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = std::string(kU[k]) + (k < 2 ? " [fraction]" : " [deg]");
+      Plot p = TimePlot(t, std::string(kU[k]) + (k < 2 ? " [fraction]" : " [deg]"));
       p.key = "top right";
       p.series.push_back(Line("command", t, table.col(c), kPalette[k % 6], 0, 1.4));
       const std::string a = std::string("act_") + kU[k];
-      if (table.has(a)) p.series.push_back(Line("actuator", t, table.col(a), "#1b1f24", 2, 1.0));
+      if (table.has(a)) p.series.push_back(Line("actuator", t, table.col(a), kInk, 2, 1.0));
       for (const double lim : {opt.u_min[k], opt.u_max[k]})
         if (std::isfinite(lim))
           p.series.push_back(
@@ -310,14 +299,10 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     page.Section("Allocator", "allocator");
     std::vector<Plot> panels;
     if (solve) {
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = "solve time [ms]";
+      Plot p = TimePlot(t, "solve time [ms]");
       p.key = "top right";
       p.ymin = 0;
-      Series pts = Line("solve time", t, Scaled(*solve, 1e-3), "#1f5fa8", 0, 0.3);
+      Series pts = Line("solve time", t, Scaled(*solve, 1e-3), kBlue, 0, 0.3);
       pts.kind = Series::kPoints;  // one point per step: noisy data reads better than a line
       p.series.push_back(pts);
       p.labels.push_back("mean " + Fixed(sum.metrics["solve_mean_ms"], 3) + " ms, max " +
@@ -326,16 +311,12 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
       panels.push_back(p);
     }
     if (status) {
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = "status code";
+      Plot p = TimePlot(t, "status code");
       p.key = "";
       p.ymin = -0.5;
       p.ymax = 5.5;
       p.max_ytics = 5;
-      Series s = Line("", t, *status, "#d1495b", 0, 1.4);
+      Series s = Line("", t, *status, kRed, 0, 1.4);
       s.kind = Series::kSteps;
       p.series.push_back(s);
       p.labels.push_back("0 ok, 1 saturated, 2 invalid command, 3 missing aux, 4 deadline");
@@ -350,12 +331,7 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
   // L1 estimate and wrench.
   if (log.has_all({"sigma_Fx", "sigma_Fy", "sigma_Fz", "sigma_Tx", "sigma_Ty", "sigma_Tz"})) {
     page.Section("L1 disturbance estimate", "sigma");
-    Plot f, q;
-    f.xlabel = q.xlabel = "t [s]";
-    f.xmin = q.xmin = t.front();
-    f.xmax = q.xmax = t.back();
-    f.ylabel = "sigma_hat force [N]";
-    q.ylabel = "sigma_hat torque [N*m]";
+    Plot f = TimePlot(t, "sigma_hat force [N]"), q = TimePlot(t, "sigma_hat torque [N*m]");
     f.key = q.key = "top right";
     f.zero_line = q.zero_line = true;
     for (int k = 0; k < 6; ++k)
@@ -374,14 +350,10 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
       for (int k = 0; k < 6; ++k) {
         const std::string rc = std::string(req) + kW[k], ac = std::string("wa_") + kW[k];
         if (!table.has(rc) || !table.has(ac)) continue;
-        Plot p;
-        p.xlabel = "t [s]";
-        p.xmin = t.front();
-        p.xmax = t.back();
-        p.ylabel = std::string(kW[k]) + (k < 3 ? " [N]" : " [N*m]");
+        Plot p = TimePlot(t, std::string(kW[k]) + (k < 3 ? " [N]" : " [N*m]"));
         p.key = "top right";
         p.series.push_back(
-            Line(std::string(req) == "wc_" ? "requested w_c" : "requested w_d", t, table.col(rc), "#57606a", 0, 2.2));
+            Line(std::string(req) == "wc_" ? "requested w_c" : "requested w_d", t, table.col(rc), kGrey, 0, 2.2));
         p.series.push_back(Line("achieved", t, table.col(ac), kPalette[k % 6], 0, 1.2));
         panels.push_back(p);
       }
@@ -394,13 +366,9 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
     std::vector<Plot> panels;
     for (const char* c : {"vbat", "h_upper", "h_lower", "payload_kg", "tether_N", "drawer_m", "hook_N"}) {
       if (!table.has(c)) continue;
-      Plot p;
-      p.xlabel = "t [s]";
-      p.xmin = t.front();
-      p.xmax = t.back();
-      p.ylabel = c;
+      Plot p = TimePlot(t, c);
       p.key = "";
-      p.series.push_back(Line("", t, table.col(c), "#6f42c1", 0, 1.5));
+      p.series.push_back(Line("", t, table.col(c), kPurple, 0, 1.5));
       panels.push_back(p);
     }
     if (!panels.empty()) {

@@ -17,9 +17,9 @@ using internal::WithUnit;
 
 namespace {
 
-const char* kMeasuredColor = "#1f5fa8";
-const char* kAfterColor = "#d1495b";
-const char* kTrendColor = "#e07b00";
+const char* kMeasuredColor = kBlue;
+const char* kAfterColor = kRed;
+const char* kTrendColor = kOrange;
 
 std::string UtcNow() {
   std::time_t t = std::time(nullptr);
@@ -263,9 +263,9 @@ void AddEnvelope(const ModelFile& model, const ModelReportOptions& opt, WrenchEn
     s.dash = dash;
     return s;
   };
-  lat.series = {line("|(Fx, Fy)| max", env->lat_max, "#1b1f24", 0, 1), line("+Fx max", env->fx_max, "#1f5fa8", 0, 1),
-                line("-Fx max", env->fx_min, "#1f5fa8", 2, -1), line("+Fy max", env->fy_max, "#d1495b", 0, 1),
-                line("-Fy max", env->fy_min, "#d1495b", 2, -1)};
+  lat.series = {line("|(Fx, Fy)| max", env->lat_max, kInk, 0, 1), line("+Fx max", env->fx_max, kBlue, 0, 1),
+                line("-Fx max", env->fx_min, kBlue, 2, -1), line("+Fy max", env->fy_max, kRed, 0, 1),
+                line("-Fy max", env->fy_min, kRed, 2, -1)};
   lat.series.push_back(line("+Fx, Tx = Ty = 0", env->bal_fx_max, "#2e8540", 0, 1));
   lat.series.back().width = 3;
   lat.series.push_back(line("-Fx, Tx = Ty = 0", env->bal_fx_min, "#2e8540", 2, -1));
@@ -282,7 +282,7 @@ void AddEnvelope(const ModelFile& model, const ModelReportOptions& opt, WrenchEn
   tq.xlabel = "Fz [N]";
   tq.ylabel = "torque [N*m]";
   const char* names[3] = {"Tx", "Ty", "Tz"};
-  const char* colors[3] = {"#1f5fa8", "#d1495b", "#2e8540"};
+  const char* colors[3] = {kBlue, kRed, kGreen};
   for (int j = 0; j < 3; ++j) {
     tq.series.push_back(line(std::string(names[j]) + " max", env->t_max[j], colors[j], j == 1 ? 2 : 0, 1));
     tq.series.push_back(line(std::string(names[j]) + " min", env->t_min[j], colors[j], j == 1 ? 2 : 0, 1));

@@ -11,6 +11,17 @@
 
 namespace flt::report {
 
+// The reports' colours: measured / first series blue, model or "after" red, then green,
+// orange (trends), purple, grey; kInk and kGrey for reference lines.
+inline constexpr const char* kBlue = "#1f5fa8";
+inline constexpr const char* kRed = "#d1495b";
+inline constexpr const char* kGreen = "#2e8540";
+inline constexpr const char* kOrange = "#e07b00";
+inline constexpr const char* kInk = "#1b1f24";
+inline constexpr const char* kGrey = "#57606a";
+inline constexpr const char* kPurple = "#6f42c1";
+inline constexpr const char* kPalette[6] = {kBlue, kRed, kGreen, kOrange, kPurple, kGrey};
+
 struct Series {
   enum Kind { kPoints, kLines, kLinesPoints, kSteps, kBoxes, kBand };
   std::string title;  // "" = not in the key
