@@ -1,6 +1,5 @@
 #include "runtime/alloc/box_lm.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -10,9 +9,9 @@ namespace flt {
 namespace {
 
 // Cholesky factorisation and solve of a 6x6 SPD system in plain loops of fixed trip count,
-// which the compiler unrolls: in this solver's inner loop it took a quarter of the time of
-// Eigen::LLT<Mat6> (whose solve goes through the general triangular-solve path). False when
-// a pivot is not positive (M is not positive definite).
+// which the compiler unrolls. Eigen::LLT<Mat6> solves through its general triangular-solve
+// path, a fifth of this solver's profile; with these loops float-bench-alloc's fast mean went
+// from about 4.5 to 4.0 us. False when a pivot is not positive (M is not positive definite).
 bool SolveSpd6(const Mat6& M, const Vec6& r, Vec6* x) noexcept {
   double L[6][6] = {};
   double inv_diag[6];
@@ -169,7 +168,8 @@ BoxLmResult SolveBoxLm(const BoxLmProblem& p, const Vec6& start, const BoxLmOpti
       res.converged = true;
       break;
     }
-    // The clock every fourth iteration (an iteration is ~0.5 us, a clock read a tenth of it).
+    // The clock every fourth iteration: an iteration is about 0.5 us, so the deadline is
+    // overrun by at most a few microseconds.
     if ((res.iterations & 3) == 0 && opt.deadline != std::chrono::steady_clock::time_point::max() &&
         std::chrono::steady_clock::now() >= opt.deadline) {
       res.deadline_hit = true;

@@ -48,7 +48,9 @@ class FastAllocator final : public AllocatorBase {
       Vec6 seed = 0.5 * (s.lo + s.hi);
       if (linear_.ok()) linear_.Solve(s.w_cmd, s.lo, s.hi, &seed);
       // A probe of two iterations decides: Gauss-Newton is near its basin's floor by then, so a
-      // restart still above the warm answer is in the same or a worse basin.
+      // restart still above the warm answer is taken to be in the same or a worse basin. (The
+      // restart won on 16 of 11,164 saturated steps of float-bench-alloc; with the probe the
+      // benchmark's costs, ok% and frac_worse did not change on seeds 1-3.)
       BoxLmOptions probe = opt;
       probe.max_iterations = std::min(opt.max_iterations, kProbeIterations);
       BoxLmResult again = SolveBoxLm(p, seed, probe);
