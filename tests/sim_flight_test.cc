@@ -99,20 +99,11 @@ FlightResult Fly(const std::string& scenario, const std::string& controller, uin
   VehicleParams params;
   std::string err;
   EXPECT_TRUE(test::LoadSimTestInputs(&model, &params, &err)) << err;
-  if (model_override) model = *model_override;
-  ScenarioOptions so;
-  so.short_run = true;
-  Scenario sc;
-  EXPECT_TRUE(MakeScenario(scenario, so, &sc, &err)) << err;
-  ControllerKind kind;
-  EXPECT_TRUE(ParseControllerKind(controller, &kind, &err)) << err;
   FlightOptions fo;
   fo.seed = seed;
   fo.log = log;
   fo.log_timing = false;
-  FlightResult r;
-  EXPECT_TRUE(RunFlight(sc, kind, params, model, fo, &r, &err)) << err;
-  return r;
+  return test::FlyShort(scenario, controller, model_override ? *model_override : model, params, fo);
 }
 
 TEST(FlightSim, SameSeedSameLogByteForByte) {

@@ -19,18 +19,9 @@ class Scenarios : public ::testing::Test {
   }
   FlightResult Fly(const std::string& scenario, const std::string& controller) {
     EXPECT_TRUE(ok_) << err_;
-    std::string err;
-    ScenarioOptions so;
-    so.short_run = true;
-    Scenario sc;
-    EXPECT_TRUE(MakeScenario(scenario, so, &sc, &err)) << err;
-    ControllerKind kind;
-    EXPECT_TRUE(ParseControllerKind(controller, &kind, &err)) << err;
     FlightOptions fo;
     fo.log = false;
-    FlightResult r;
-    EXPECT_TRUE(RunFlight(sc, kind, params_, model_, fo, &r, &err)) << err;
-    return r;
+    return test::FlyShort(scenario, controller, model_, params_, fo);
   }
   static ModelFile model_;
   static VehicleParams params_;

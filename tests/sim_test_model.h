@@ -2,12 +2,15 @@
 // The model the simulator tests fly: data/model.json, fitted from data/bench_log.csv. If the
 // shipped file predates the "linear_baseline" section (the lca allocator needs it), the same
 // bench log is refitted in-process so that lca is the real backend, not the stand-in.
+#include <gtest/gtest.h>
+
 #include <string>
 
 #include "ident/identify.h"
 #include "ident/io/bench_log.h"
 #include "runtime/control/vehicle_params.h"
 #include "runtime/model/model_file.h"
+#include "sim/flight/flight_sim.h"
 
 namespace flt::test {
 
@@ -22,6 +25,23 @@ inline bool LoadSimTestInputs(ModelFile* model, VehicleParams* params, std::stri
   if (!Identify(log, "", IdentifyOptions{}, &r, error)) return false;
   *model = r.model;
   return true;
+}
+
+// Flies the short variant of a scenario (as the tests do) with one controller; any set-up
+// error is a test failure.
+inline sim::FlightResult FlyShort(const std::string& scenario, const std::string& controller,
+                                  const ModelFile& model, const VehicleParams& params,
+                                  const sim::FlightOptions& fo) {
+  std::string err;
+  sim::ScenarioOptions so;
+  so.short_run = true;
+  sim::Scenario sc;
+  EXPECT_TRUE(sim::MakeScenario(scenario, so, &sc, &err)) << err;
+  ControllerKind kind;
+  EXPECT_TRUE(ParseControllerKind(controller, &kind, &err)) << err;
+  sim::FlightResult r;
+  EXPECT_TRUE(sim::RunFlight(sc, kind, params, model, fo, &r, &err)) << err;
+  return r;
 }
 
 }  // namespace flt::test

@@ -82,6 +82,18 @@ bool CompiledWrench::Build(const WrenchModel& model, std::string* error) {
   return true;
 }
 
+void CompiledWrench::AddDenseHessian(const Part& part, double lam, double s, Mat6* S) {
+  // s * lam * Q, except that entries mixing the odd variable with another take lam (s * s = 1).
+  *S += (lam * s) * part.Q;
+  if (s > 0 || part.odd < 0 || part.odd >= kNumInputs) return;
+  for (int b = 0; b < kNumInputs; ++b) {
+    if (b == part.odd) continue;
+    const double v = 2 * lam * part.Q(part.odd, b);
+    (*S)(part.odd, b) += v;
+    (*S)(b, part.odd) += v;
+  }
+}
+
 bool CompiledWrench::Hessian(const Vec6& u, const double* aux, const Vec6& e, Mat6* S) const noexcept {
   if (num_general_ > 0) {
     Vec6 w;
@@ -93,15 +105,8 @@ bool CompiledWrench::Hessian(const Vec6& u, const double* aux, const Vec6& e, Ma
   for (const Part& part : parts_) {
     double lam = 0;
     for (int o = 0; o < part.nout; ++o) lam += e[part.out[o]] * part.out_coef[o];
-    const bool flip = part.odd >= 0 && part.odd < kNumInputs && u[part.odd] < 0;
-    *S += (flip ? -lam : lam) * part.Q;
-    if (flip)  // entries mixing the odd variable with another keep lam (see Eval)
-      for (int b = 0; b < kNumInputs; ++b) {
-        if (b == part.odd) continue;
-        const double v = 2 * lam * part.Q(part.odd, b);
-        (*S)(part.odd, b) += v;
-        (*S)(b, part.odd) += v;
-      }
+    const bool negative = part.odd >= 0 && part.odd < kNumInputs && u[part.odd] < 0;
+    AddDenseHessian(part, lam, negative ? -1.0 : 1.0, S);
   }
   return true;
 }
@@ -145,16 +150,7 @@ bool CompiledWrench::Eval(const Vec6& u, const double* aux, Vec6* w, Mat6* J, co
     const Vec6 qy = part.Q * y;
     double val = part.c0 + part.b.dot(y) + 0.5 * y.dot(qy);
     const Vec6 gy = part.b + qy;
-    if (do_h) {
-      *S += lam_s * part.Q;
-      if (s < 0 && part.odd >= 0 && part.odd < kNumInputs)  // mixed entries take lam, not lam * s
-        for (int b = 0; b < kNumInputs; ++b) {
-          if (b == part.odd) continue;
-          const double v = (lam - lam_s) * part.Q(part.odd, b);
-          (*S)(part.odd, b) += v;
-          (*S)(b, part.odd) += v;
-        }
-    }
+    if (do_h) AddDenseHessian(part, lam, s, S);
     auto addh = [&](int a, int b, double v) {
       if (a >= kNumInputs || b >= kNumInputs) return;
       v *= (a == part.odd) != (b == part.odd) ? lam : lam_s;

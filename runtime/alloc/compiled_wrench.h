@@ -45,6 +45,9 @@ class CompiledWrench {
     std::array<int, 2> out{};
     std::array<double, 2> out_coef{};
   };
+  // S += lam * (second derivatives of the part's dense quadratic form), s = sign of its odd
+  // variable (1 when none).
+  static void AddDenseHessian(const Part& part, double lam, double s, Mat6* S);
   static constexpr int kMaxAllTerms = 6 * kMaxTerms;
   std::array<Term, kMaxAllTerms> terms_{};
   std::array<Part, 6> parts_{};
