@@ -63,7 +63,12 @@ bool ParseCsv(std::string_view text, const std::string& source, const ColumnClas
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     std::string_view trimmed = Trim(line);
-    if (trimmed.empty() || trimmed.front() == '#') continue;
+    if (trimmed.empty()) continue;
+    if (trimmed.front() == '#') {
+      std::string_view c = Trim(trimmed.substr(1));
+      out->comments.emplace_back(c);
+      continue;
+    }
 
     if (!have_header) {
       have_header = true;

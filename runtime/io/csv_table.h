@@ -33,6 +33,7 @@ struct CsvTable {
   std::vector<std::vector<double>> cols;  // column-major; NaN marks an empty cell
   std::vector<int> line_of_row;           // 1-based source line of each row
   std::vector<std::string> dropped_text_columns;
+  std::vector<std::string> comments;  // the '#' lines in order, without '#' and outer blanks
 
   size_t rows() const { return line_of_row.size(); }
   int find(std::string_view name) const;  // column index or -1
