@@ -3,4 +3,9 @@
 file(GLOB_RECURSE FLOAT_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(float_runtime ${FLOAT_RUNTIME_SOURCES})
 target_include_directories(float_runtime PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(float_runtime PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::IPOPT)
+# zlib and libzstd: the CSV reader reads compressed logs (.csv.gz, .csv.zst) directly.
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+target_link_libraries(float_runtime PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::IPOPT
+                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD Threads::Threads)

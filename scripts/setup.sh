@@ -6,6 +6,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev coinor-libipopt-dev libcli11-dev nlohmann-json3-dev libssl-dev
   libgtest-dev libbenchmark-dev
+  libfast-float-dev zlib1g-dev libzstd-dev  # CSV reader: number parsing, .csv.gz and .csv.zst logs
   gnuplot-nox chromium fonts-dejavu-core  # reports: plotting engine; headless browser and fonts for the report tests
 )
 if [ "${FLOAT_EXTRA_PACKAGES:-}" != "" ]; then

@@ -1,9 +1,9 @@
 #include "runtime/io/csv_table.h"
 
+#include <algorithm>
 #include <charconv>
-#include <unordered_map>
 
-#include "runtime/io/atomic_file.h"
+#include "runtime/io/csv_reader.h"
 
 namespace flt {
 
@@ -18,184 +18,53 @@ void CsvTable::add_column(std::string name, std::vector<double> values) {
   cols.push_back(std::move(values));
 }
 
-namespace {
-
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
-
-std::string Where(const std::string& source, int line, size_t col) {
-  return source + ":" + std::to_string(line) + ":" + std::to_string(col) + ": ";
-}
-
-std::string FormatValue(double v) {
-  std::string s;
-  AppendNumber(&s, v);
-  return s;
-}
-
-}  // namespace
-
-bool ParseCsv(std::string_view text, const std::string& source, const ColumnClassifier& classify,
-              CsvTable* out, std::string* error) {
+bool ReadCsv(CsvReader* reader, const ColumnClassifier& classify, CsvTable* out, std::string* error) {
   *out = CsvTable{};
-  out->source = source;
-  if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF &&
-      static_cast<unsigned char>(text[1]) == 0xBB && static_cast<unsigned char>(text[2]) == 0xBF)
-    text.remove_prefix(3);
-
-  std::vector<ColumnSpec> specs;
-  std::vector<bool> is_text;
-  std::vector<std::string> all_names;
-  size_t ncols = 0;
-  bool have_header = false;
-  int line_no = 0;
-  size_t pos = 0;
-  std::vector<double> row_values;
-
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    std::string_view trimmed = Trim(line);
-    if (trimmed.empty()) continue;
-    if (trimmed.front() == '#') {
-      std::string_view c = Trim(trimmed.substr(1));
-      out->comments.emplace_back(c);
-      continue;
+  out->source = reader->source();
+  if (!reader->ReadHeader(classify, error)) return false;
+  const size_t ncols = reader->names().size();
+  out->cols.assign(ncols, {});
+  const bool ok = ForEachCsvBlock(reader, 8192, 1, [&](const CsvRowBlock& b, std::string*) {
+    for (size_t r = 0; r < b.rows(); ++r) {
+      const double* v = b.row(r);
+      for (size_t c = 0; c < ncols; ++c) out->cols[c].push_back(v[c]);
     }
-
-    if (!have_header) {
-      have_header = true;
-      std::unordered_map<std::string, size_t> seen;
-      size_t start = 0;
-      while (true) {
-        size_t comma = line.find(',', start);
-        std::string_view field = line.substr(start, comma == std::string_view::npos ? line.size() - start : comma - start);
-        std::string name(Trim(field));
-        size_t col = start + 1;
-        if (name.empty()) {
-          *error = Where(source, line_no, col) + "empty column name in the header (field " +
-                   std::to_string(all_names.size() + 1) + ")";
-          return false;
-        }
-        auto [it, inserted] = seen.emplace(name, all_names.size());
-        if (!inserted) {
-          *error = Where(source, line_no, col) + "duplicate column name '" + name + "' (fields " +
-                   std::to_string(it->second + 1) + " and " + std::to_string(all_names.size() + 1) + ")";
-          return false;
-        }
-        all_names.push_back(name);
-        if (comma == std::string_view::npos) break;
-        start = comma + 1;
-      }
-      ncols = all_names.size();
-      for (const auto& n : all_names) specs.push_back(classify(n));
-      is_text.assign(ncols, false);
-      out->cols.assign(ncols, {});
-      continue;
-    }
-
-    row_values.assign(ncols, std::numeric_limits<double>::quiet_NaN());
-    size_t start = 0;
-    size_t field = 0;
-    while (true) {
-      size_t comma = line.find(',', start);
-      size_t stop = comma == std::string_view::npos ? line.size() : comma;
-      if (field >= ncols) {
-        size_t count = ncols + 1;
-        for (size_t p = stop; p < line.size(); ++p) count += line[p] == ',';
-        *error = Where(source, line_no, start + 1) + "wrong column count: " + std::to_string(count) +
-                 " fields, the header has " + std::to_string(ncols);
-        return false;
-      }
-      std::string_view cell = Trim(line.substr(start, stop - start));
-      std::string_view raw = line.substr(start, stop - start);
-      size_t lead = raw.find_first_not_of(" \t");
-      size_t col = start + 1 + (lead == std::string_view::npos ? 0 : lead);
-      const ColumnSpec& spec = specs[field];
-      const std::string& name = all_names[field];
-      if (cell.empty()) {
-        if (spec.kind == ColumnSpec::kRequired) {
-          *error = Where(source, line_no, col) + "empty cell in column '" + name + "', where a number is required";
-          return false;
-        }
-      } else if (!is_text[field]) {
-        double v = 0;
-        const char* b = cell.data();
-        const char* e = cell.data() + cell.size();
-        if (*b == '+') ++b;
-        auto res = std::from_chars(b, e, v);
-        if (res.ec != std::errc() || res.ptr != e) {
-          if (res.ec == std::errc::result_out_of_range) {
-            *error = Where(source, line_no, col) + "number out of range '" + std::string(cell) + "' in column '" + name + "'";
-            return false;
-          }
-          if (spec.kind == ColumnSpec::kAuxiliary) {
-            is_text[field] = true;
-          } else {
-            *error = Where(source, line_no, col) + "non-numeric value '" + std::string(cell) + "' in column '" + name + "'";
-            return false;
-          }
-        } else if (!std::isfinite(v)) {
-          *error = Where(source, line_no, col) + (std::isnan(v) ? "NaN" : "Inf") + " in column '" + name +
-                   "', where a finite number is required";
-          return false;
-        } else if (v < spec.min || v > spec.max) {
-          *error = Where(source, line_no, col) + "value " + FormatValue(v) + " in column '" + name +
-                   "' is outside its physical range [" + FormatValue(spec.min) + ", " + FormatValue(spec.max) + "]" +
-                   (spec.unit.empty() ? "" : " " + spec.unit);
-          return false;
-        } else {
-          row_values[field] = v;
-        }
-      }
-      ++field;
-      if (comma == std::string_view::npos) break;
-      start = comma + 1;
-    }
-    if (field != ncols) {
-      *error = Where(source, line_no, line.size() + 1) + "wrong column count: " + std::to_string(field) +
-               " fields, the header has " + std::to_string(ncols);
-      return false;
-    }
-    for (size_t c = 0; c < ncols; ++c) out->cols[c].push_back(row_values[c]);
-    out->line_of_row.push_back(line_no);
-  }
-  if (!have_header) {
-    *error = source + ": empty file: no header line";
-    return false;
-  }
+    out->line_of_row.insert(out->line_of_row.end(), b.lines.begin(), b.lines.end());
+    return true;
+  }, error);
+  if (!ok) return false;
   if (out->line_of_row.empty()) {
-    *error = source + ": no data rows after the header";
+    *error = reader->source() + ": no data rows after the header";
     return false;
   }
   // Keep numeric columns only; text auxiliary columns are reported.
-  CsvTable kept;
-  kept.source = out->source;
-  kept.line_of_row = std::move(out->line_of_row);
+  out->comments = reader->comments();
+  std::vector<std::vector<double>> cols = std::move(out->cols);
+  out->cols.clear();
   for (size_t c = 0; c < ncols; ++c) {
-    if (is_text[c]) {
-      kept.dropped_text_columns.push_back(all_names[c]);
+    if (reader->text_columns()[c]) {
+      out->dropped_text_columns.push_back(reader->names()[c]);
     } else {
-      kept.names.push_back(all_names[c]);
-      kept.cols.push_back(std::move(out->cols[c]));
+      out->names.push_back(reader->names()[c]);
+      out->cols.push_back(std::move(cols[c]));
     }
   }
-  *out = std::move(kept);
   return true;
+}
+
+bool ParseCsv(std::string_view text, const std::string& source, const ColumnClassifier& classify,
+              CsvTable* out, std::string* error) {
+  CsvReader reader(MemoryByteSource(text), source, std::min<size_t>(size_t{4} << 20, text.size() + 64));
+  return ReadCsv(&reader, classify, out, error);
 }
 
 bool ReadCsvFile(const std::string& path, const ColumnClassifier& classify, CsvTable* out,
                  std::string* error) {
-  std::string text;
-  if (!ReadWholeFile(path, &text, error)) return false;
-  return ParseCsv(text, path, classify, out, error);
+  uint64_t size = 0;
+  auto src = OpenByteSource(path, &size, error);
+  if (!src) return false;
+  CsvReader reader(std::move(src), path);
+  return ReadCsv(&reader, classify, out, error);
 }
 
 void AppendNumber(std::string* s, double v) {

@@ -5,7 +5,8 @@
 // skipped; fields are separated by ','; a UTF-8 byte-order mark and CRLF line ends are accepted.
 // Every column is classified by the caller's ColumnSpec. Errors name the source, the line and
 // the character column of the offending cell ("file:12:17: ..."), so an editor can jump there.
-// Numbers are parsed with std::from_chars (no locale, no streams).
+// Numbers are parsed with fast_float / std::from_chars (no locale, no streams). The streaming
+// reader underneath (runtime/io/csv_reader.h) serves logs too large to hold in memory.
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -47,6 +48,7 @@ using ColumnClassifier = std::function<ColumnSpec(std::string_view name)>;
 // Parses `text`. On error returns false, sets *error and leaves *out unspecified.
 bool ParseCsv(std::string_view text, const std::string& source, const ColumnClassifier& classify,
               CsvTable* out, std::string* error);
+// A file, read in large blocks; gzip and zstd files ('.csv.gz', '.csv.zst') are decompressed.
 bool ReadCsvFile(const std::string& path, const ColumnClassifier& classify, CsvTable* out,
                  std::string* error);
 

@@ -1,0 +1,511 @@
+#include "runtime/io/csv_reader.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+#include <zstd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <fast_float/fast_float.h>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+
+namespace flt {
+
+namespace {
+
+class FdSource : public ByteSource {
+ public:
+  FdSource(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+  ~FdSource() override { ::close(fd_); }
+  long Read(char* buf, size_t n, std::string* error) override {
+    for (;;) {
+      const ssize_t got = ::read(fd_, buf, n);
+      if (got >= 0) {
+        consumed_ += static_cast<uint64_t>(got);
+        return static_cast<long>(got);
+      }
+      if (errno == EINTR) continue;
+      *error = path_ + ": cannot read: " + std::strerror(errno);
+      return -1;
+    }
+  }
+  uint64_t consumed() const override { return consumed_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  int fd_;
+  std::string path_;
+  uint64_t consumed_ = 0;
+};
+
+class MemorySource : public ByteSource {
+ public:
+  explicit MemorySource(std::string_view t) : t_(t) {}
+  long Read(char* buf, size_t n, std::string*) override {
+    n = std::min(n, t_.size() - pos_);
+    std::memcpy(buf, t_.data() + pos_, n);
+    pos_ += n;
+    return static_cast<long>(n);
+  }
+  uint64_t consumed() const override { return pos_; }
+
+ private:
+  std::string_view t_;
+  size_t pos_ = 0;
+};
+
+// Compressed input: `in_` holds bytes read from the file, not yet decompressed.
+class CompressedSource : public ByteSource {
+ public:
+  // prefix: the first bytes of the file, already read (the magic number).
+  CompressedSource(std::unique_ptr<FdSource> file, std::string_view prefix)
+      : file_(std::move(file)), in_(size_t{1} << 20) {
+    std::memcpy(in_.data(), prefix.data(), prefix.size());
+    in_end_ = prefix.size();
+  }
+  uint64_t consumed() const override { return file_->consumed(); }
+
+ protected:
+  bool Refill(std::string* error) {  // false on error; in_end_ == 0 at the end of the file
+    const long n = file_->Read(in_.data(), in_.size(), error);
+    if (n < 0) return false;
+    in_pos_ = 0;
+    in_end_ = static_cast<size_t>(n);
+    return true;
+  }
+  std::unique_ptr<FdSource> file_;
+  std::vector<char> in_;
+  size_t in_pos_ = 0, in_end_ = 0;
+};
+
+class GzipSource : public CompressedSource {
+ public:
+  GzipSource(std::unique_ptr<FdSource> f, std::string_view prefix) : CompressedSource(std::move(f), prefix) {
+    std::memset(&z_, 0, sizeof z_);
+    ok_ = inflateInit2(&z_, 15 + 32) == Z_OK;  // +32: gzip or zlib header
+  }
+  ~GzipSource() override { inflateEnd(&z_); }
+  long Read(char* buf, size_t n, std::string* error) override {
+    if (!ok_) {
+      *error = file_->path() + ": cannot initialise zlib";
+      return -1;
+    }
+    if (done_) return 0;
+    z_.next_out = reinterpret_cast<Bytef*>(buf);
+    z_.avail_out = static_cast<uInt>(std::min<size_t>(n, 1u << 30));
+    while (z_.avail_out == static_cast<uInt>(std::min<size_t>(n, 1u << 30))) {
+      if (in_pos_ == in_end_) {
+        if (!Refill(error)) return -1;
+        if (in_end_ == 0) {
+          if (member_open_) {
+            *error = file_->path() + ": truncated gzip stream (the file ends inside a compressed block)";
+            return -1;
+          }
+          done_ = true;
+          break;
+        }
+      }
+      z_.next_in = reinterpret_cast<Bytef*>(in_.data() + in_pos_);
+      z_.avail_in = static_cast<uInt>(in_end_ - in_pos_);
+      member_open_ = true;
+      const int r = inflate(&z_, Z_NO_FLUSH);
+      in_pos_ = in_end_ - z_.avail_in;
+      if (r == Z_STREAM_END) {
+        member_open_ = false;
+        inflateReset(&z_);  // concatenated gzip members (e.g. appended pieces) continue
+      } else if (r != Z_OK && r != Z_BUF_ERROR) {
+        *error = file_->path() + ": corrupt gzip data (" + (z_.msg ? z_.msg : "zlib error " + std::to_string(r)) +
+                 ") after " + std::to_string(file_->consumed()) + " compressed bytes";
+        return -1;
+      }
+    }
+    return static_cast<long>(std::min<size_t>(n, 1u << 30) - z_.avail_out);
+  }
+
+ private:
+  z_stream z_;
+  bool ok_ = false, done_ = false, member_open_ = false;
+};
+
+class ZstdSource : public CompressedSource {
+ public:
+  ZstdSource(std::unique_ptr<FdSource> f, std::string_view prefix)
+      : CompressedSource(std::move(f), prefix), d_(ZSTD_createDStream()) {
+    if (d_) ZSTD_initDStream(d_);
+  }
+  ~ZstdSource() override { ZSTD_freeDStream(d_); }
+  long Read(char* buf, size_t n, std::string* error) override {
+    if (!d_) {
+      *error = file_->path() + ": cannot initialise zstd";
+      return -1;
+    }
+    ZSTD_outBuffer out{buf, n, 0};
+    while (out.pos == 0) {
+      if (in_pos_ == in_end_) {
+        if (!Refill(error)) return -1;
+        if (in_end_ == 0) {
+          if (pending_ != 0) {
+            *error = file_->path() + ": truncated zstd stream (the file ends inside a frame)";
+            return -1;
+          }
+          return 0;
+        }
+      }
+      ZSTD_inBuffer in{in_.data(), in_end_, in_pos_};
+      pending_ = ZSTD_decompressStream(d_, &out, &in);
+      in_pos_ = in.pos;
+      if (ZSTD_isError(pending_)) {
+        *error = file_->path() + ": corrupt zstd data (" + ZSTD_getErrorName(pending_) + ") after " +
+                 std::to_string(file_->consumed()) + " compressed bytes";
+        return -1;
+      }
+    }
+    return static_cast<long>(out.pos);
+  }
+
+ private:
+  ZSTD_DStream* d_;
+  size_t pending_ = 0;
+};
+
+// Reads back the first bytes so that the magic check does not lose them.
+class PrefixSource : public ByteSource {
+ public:
+  PrefixSource(std::string prefix, std::unique_ptr<ByteSource> rest) : prefix_(std::move(prefix)), rest_(std::move(rest)) {}
+  long Read(char* buf, size_t n, std::string* error) override {
+    if (pos_ < prefix_.size()) {
+      n = std::min(n, prefix_.size() - pos_);
+      std::memcpy(buf, prefix_.data() + pos_, n);
+      pos_ += n;
+      return static_cast<long>(n);
+    }
+    return rest_->Read(buf, n, error);
+  }
+  uint64_t consumed() const override { return rest_->consumed(); }
+
+ private:
+  std::string prefix_;
+  size_t pos_ = 0;
+  std::unique_ptr<ByteSource> rest_;
+};
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+std::string FormatValue(double v) {
+  std::string s;
+  AppendNumber(&s, v);
+  return s;
+}
+
+// A number as std::from_chars reads it. fast_float first; anything but a normal finite value
+// (zero, subnormal, out of range, inf, nan, malformed) is read again by std::from_chars, so
+// the verdicts and messages are the library's.
+inline std::from_chars_result ParseDouble(const char* b, const char* e, double* v) {
+  const auto r = fast_float::from_chars(b, e, *v);
+  if (r.ec == std::errc() && r.ptr == e && std::isnormal(*v)) return {r.ptr, r.ec};
+  return std::from_chars(b, e, *v);
+}
+
+}  // namespace
+
+std::unique_ptr<ByteSource> OpenByteSource(const std::string& path, uint64_t* file_size, std::string* error) {
+  *file_size = 0;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    *error = path + ": cannot open: " + std::strerror(errno);
+    return nullptr;
+  }
+  struct stat st;
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode)) *file_size = static_cast<uint64_t>(st.st_size);
+#ifdef POSIX_FADV_SEQUENTIAL
+  ::posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL);
+#endif
+  auto file = std::make_unique<FdSource>(fd, path);
+  char magic[4];
+  size_t got = 0;
+  while (got < sizeof magic) {
+    const long n = file->Read(magic + got, sizeof magic - got, error);
+    if (n < 0) return nullptr;
+    if (n == 0) break;
+    got += static_cast<size_t>(n);
+  }
+  const auto* m = reinterpret_cast<const unsigned char*>(magic);
+  const std::string_view prefix(magic, got);
+  if (got >= 2 && m[0] == 0x1f && m[1] == 0x8b) return std::make_unique<GzipSource>(std::move(file), prefix);
+  if (got == 4 && m[0] == 0x28 && m[1] == 0xb5 && m[2] == 0x2f && m[3] == 0xfd)
+    return std::make_unique<ZstdSource>(std::move(file), prefix);
+  return std::make_unique<PrefixSource>(std::string(prefix), std::move(file));
+}
+
+std::unique_ptr<ByteSource> MemoryByteSource(std::string_view text) { return std::make_unique<MemorySource>(text); }
+
+CsvReader::CsvReader(std::unique_ptr<ByteSource> src, std::string source, size_t buffer_bytes)
+    : src_(std::move(src)), source_(std::move(source)), buf_(std::max<size_t>(buffer_bytes, 64)) {}
+CsvReader::~CsvReader() = default;
+
+std::string CsvReader::Where(size_t col) const {
+  return source_ + ":" + std::to_string(line_no_) + ":" + std::to_string(col) + ": ";
+}
+
+bool CsvReader::NextLine(std::string_view* line, std::string* error) {
+  for (;;) {
+    const char* b = buf_.data() + pos_;
+    const void* nl = pos_ < end_ ? std::memchr(b, '\n', end_ - pos_) : nullptr;
+    if (nl || (eof_ && pos_ < end_)) {
+      const char* e = nl ? static_cast<const char*>(nl) : buf_.data() + end_;
+      *line = std::string_view(b, static_cast<size_t>(e - b));
+      pos_ = static_cast<size_t>(e - buf_.data()) + (nl ? 1 : 0);
+      ++line_no_;
+      if (!bom_checked_) {
+        bom_checked_ = true;
+        if (line->size() >= 3 && static_cast<unsigned char>((*line)[0]) == 0xEF &&
+            static_cast<unsigned char>((*line)[1]) == 0xBB && static_cast<unsigned char>((*line)[2]) == 0xBF)
+          line->remove_prefix(3);
+      }
+      if (!line->empty() && line->back() == '\r') line->remove_suffix(1);
+      return true;
+    }
+    if (eof_) return false;
+    // Keep the partial line, grow the buffer when a single line fills it, read more.
+    if (pos_ > 0) {
+      std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
+      end_ -= pos_;
+      pos_ = 0;
+    }
+    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
+    const long n = src_->Read(buf_.data() + end_, buf_.size() - end_, error);
+    if (n < 0) {
+      eof_ = true;
+      end_ = pos_;
+      return false;
+    }
+    if (n == 0) eof_ = true;
+    end_ += static_cast<size_t>(n);
+  }
+}
+
+bool CsvReader::ReadHeader(const ColumnClassifier& classify, std::string* error) {
+  std::string_view line;
+  error->clear();
+  while (NextLine(&line, error)) {
+    std::string_view trimmed = Trim(line);
+    if (trimmed.empty()) continue;
+    if (trimmed.front() == '#') {
+      comments_.emplace_back(Trim(trimmed.substr(1)));
+      continue;
+    }
+    std::unordered_map<std::string, size_t> seen;
+    size_t start = 0;
+    while (true) {
+      size_t comma = line.find(',', start);
+      std::string_view field = line.substr(start, comma == std::string_view::npos ? line.size() - start : comma - start);
+      std::string name(Trim(field));
+      if (name.empty()) {
+        *error = Where(start + 1) + "empty column name in the header (field " + std::to_string(names_.size() + 1) + ")";
+        return false;
+      }
+      auto [it, inserted] = seen.emplace(name, names_.size());
+      if (!inserted) {
+        *error = Where(start + 1) + "duplicate column name '" + name + "' (fields " + std::to_string(it->second + 1) +
+                 " and " + std::to_string(names_.size() + 1) + ")";
+        return false;
+      }
+      names_.push_back(name);
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    for (const auto& n : names_) specs_.push_back(classify(n));
+    is_text_.assign(names_.size(), false);
+    return true;
+  }
+  if (error->empty()) *error = source_ + ": empty file: no header line";
+  return false;
+}
+
+bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error) {
+  const size_t ncols = names_.size();
+  const char* const base = line.data();
+  const char* const lend = base + line.size();
+  const char* p = base;
+  size_t field = 0;
+  for (;;) {
+    const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(lend - p)));
+    const char* stop = comma ? comma : lend;
+    const size_t start = static_cast<size_t>(p - base);
+    if (field >= ncols) {
+      size_t count = ncols + 1;
+      for (const char* q = stop; q < lend; ++q) count += *q == ',';
+      *error = Where(start + 1) + "wrong column count: " + std::to_string(count) + " fields, the header has " +
+               std::to_string(ncols);
+      return false;
+    }
+    const char* b = p;
+    const char* e = stop;
+    while (b < e && (*b == ' ' || *b == '\t')) ++b;
+    while (e > b && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r')) --e;
+    double v = std::numeric_limits<double>::quiet_NaN();
+    if (b == e) {
+      if (specs_[field].kind == ColumnSpec::kRequired) {
+        *error = Where(b == stop ? start + 1 : static_cast<size_t>(b - base) + 1) + "empty cell in column '" + names_[field] +
+                 "', where a number is required";
+        return false;
+      }
+    } else if (!is_text_[field]) {
+      const ColumnSpec& spec = specs_[field];
+      const char* nb = *b == '+' ? b + 1 : b;
+      const auto res = ParseDouble(nb, e, &v);
+      const size_t col = static_cast<size_t>(b - base) + 1;
+      if (res.ec != std::errc() || res.ptr != e) {
+        const std::string cell(b, e);
+        if (res.ec == std::errc::result_out_of_range) {
+          *error = Where(col) + "number out of range '" + cell + "' in column '" + names_[field] + "'";
+          return false;
+        }
+        if (spec.kind != ColumnSpec::kAuxiliary) {
+          *error = Where(col) + "non-numeric value '" + cell + "' in column '" + names_[field] + "'";
+          return false;
+        }
+        is_text_[field] = true;
+        v = std::numeric_limits<double>::quiet_NaN();
+      } else if (!std::isfinite(v)) {
+        *error = Where(col) + (std::isnan(v) ? "NaN" : "Inf") + " in column '" + names_[field] +
+                 "', where a finite number is required";
+        return false;
+      } else if (v < spec.min || v > spec.max) {
+        *error = Where(col) + "value " + FormatValue(v) + " in column '" + names_[field] +
+                 "' is outside its physical range [" + FormatValue(spec.min) + ", " + FormatValue(spec.max) + "]" +
+                 (spec.unit.empty() ? "" : " " + spec.unit);
+        return false;
+      }
+    }
+    out[field] = v;
+    ++field;
+    if (!comma) break;
+    p = comma + 1;
+  }
+  if (field != ncols) {
+    *error = Where(line.size() + 1) + "wrong column count: " + std::to_string(field) + " fields, the header has " +
+             std::to_string(ncols);
+    return false;
+  }
+  return true;
+}
+
+bool CsvReader::ReadBlock(size_t max_rows, CsvRowBlock* block, std::string* error) {
+  const size_t ncols = names_.size();
+  block->ncols = ncols;
+  block->lines.clear();
+  block->values.resize(std::max<size_t>(max_rows, 1) * ncols);
+  error->clear();
+  std::string_view line;
+  size_t r = 0;
+  while (r < max_rows && NextLine(&line, error)) {
+    // Blank lines and comments (a comment may follow leading blanks).
+    size_t i = 0;
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    if (i == line.size() || (line[i] == '\r' && Trim(line).empty())) continue;
+    if (line[i] == '#') {
+      comments_.emplace_back(Trim(Trim(line).substr(1)));
+      continue;
+    }
+    if (!ParseRow(line, block->values.data() + r * ncols, error)) return false;
+    block->lines.push_back(line_no_);
+    ++r;
+  }
+  if (!error->empty()) return false;
+  block->values.resize(r * ncols);
+  block->bytes = src_->consumed();
+  rows_ += r;
+  return true;
+}
+
+bool ForEachCsvBlock(CsvReader* reader, size_t block_rows, int threads,
+                     const std::function<bool(const CsvRowBlock&, std::string*)>& consume, std::string* error) {
+  if (threads <= 1) {
+    CsvRowBlock b;
+    for (;;) {
+      if (!reader->ReadBlock(block_rows, &b, error)) return false;
+      if (b.rows() == 0) return true;
+      if (!consume(b, error)) return false;
+    }
+  }
+  // Three blocks circulate: one being parsed, one being consumed, one ready.
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<CsvRowBlock*> free_q, full_q;
+  std::vector<CsvRowBlock> blocks(3);
+  for (auto& b : blocks) free_q.push_back(&b);
+  bool producer_done = false, stop = false, produced_error = false;
+  std::string perr;
+  std::thread producer([&]() {
+    for (;;) {
+      CsvRowBlock* b;
+      {
+        std::unique_lock<std::mutex> l(mu);
+        cv.wait(l, [&] { return stop || !free_q.empty(); });
+        if (stop) break;
+        b = free_q.front();
+        free_q.pop_front();
+      }
+      std::string e;
+      const bool ok = reader->ReadBlock(block_rows, b, &e);
+      std::lock_guard<std::mutex> l(mu);
+      if (!ok) {
+        produced_error = true;
+        perr = e;
+        break;
+      }
+      if (b->rows() == 0) break;
+      full_q.push_back(b);
+      cv.notify_all();
+    }
+    std::lock_guard<std::mutex> l(mu);
+    producer_done = true;
+    cv.notify_all();
+  });
+  bool ok = true;
+  for (;;) {
+    CsvRowBlock* b;
+    {
+      std::unique_lock<std::mutex> l(mu);
+      cv.wait(l, [&] { return producer_done || !full_q.empty(); });
+      if (full_q.empty()) break;  // the producer is done and everything was consumed
+      b = full_q.front();
+      full_q.pop_front();
+    }
+    if (!consume(*b, error)) {
+      ok = false;
+      break;
+    }
+    std::lock_guard<std::mutex> l(mu);
+    free_q.push_back(b);
+    cv.notify_all();
+  }
+  {
+    std::lock_guard<std::mutex> l(mu);
+    stop = true;
+    cv.notify_all();
+  }
+  producer.join();
+  if (!ok) return false;
+  if (produced_error) {
+    *error = perr;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace flt
