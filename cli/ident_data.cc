@@ -3,6 +3,7 @@
 
 #include "cli/commands.h"
 #include "ident/io/bench_log.h"
+#include "ident/io/progress.h"
 #include "ident/steady.h"
 #include "runtime/io/atomic_file.h"
 #include "sim/bench/bench_simulator.h"
@@ -12,12 +13,19 @@ namespace flt::cli {
 static void AddSteadyCommand(CLI::App& app, int* status) {
   auto* cmd = app.add_subcommand("steady", "Extract steady-state samples from a raw bench time series");
   cmd->footer(
-      "Segments the log by commanded setpoint, drops the first --settle seconds of each, averages\n"
-      "the rest per measured channel (with <channel>_sd and samples), and rejects segments that\n"
-      "are too short or never settle. The output is a bench log that 'fit' reads.");
+      "Segments the log by commanded setpoint (and by the recorder's 'step' column when present),\n"
+      "drops the settling rows of each (the rows the recorder marks in its 'settling' column, else\n"
+      "the first --settle seconds; an explicit --settle always wins), averages the rest per measured\n"
+      "channel (with <channel>_sd and samples), and rejects segments that are too short or never\n"
+      "settle. A '# rig: vertical|lateral' comment (the recorder's) keeps that rig's channels (Fz, Tz\n"
+      "or Fx) and travels into the output. The output is a bench log that 'fit' reads.\n"
+      "The log is read in one streaming pass (memory: the longest setpoint, not the log), plain or\n"
+      "compressed (.csv.gz, .csv.zst). Progress goes to stderr: redrawn on a terminal, a line every\n"
+      "few seconds on a pipe or file.");
   struct Args {
     std::string in, out = "steady.csv";
     SteadyOptions opt;
+    int threads = 2;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("raw", a->in, "raw time series (canonical columns plus t in s)")->required()->check(CLI::ExistingFile);
@@ -26,22 +34,33 @@ static void AddSteadyCommand(CLI::App& app, int* status) {
   cmd->add_option("--window", a->opt.window_s, "average only the last this many seconds (0: all after settling)")->capture_default_str();
   cmd->add_option("--min-samples", a->opt.min_samples, "fewest samples a kept setpoint averages")->capture_default_str();
   cmd->add_option("--drift-sigma", a->opt.drift_sigma, "settledness limit, in standard errors")->capture_default_str();
-  cmd->callback([a, status]() {
-    CsvTable raw, steady;
+  cmd->add_option("--threads", a->threads, "1: parse and extract on one thread; 2: parse on a second thread")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 2));
+  cmd->callback([a, status, cmd]() {
+    CsvTable steady;
     std::string err;
-    if (!ReadBenchLog(a->in, &raw, &err)) {
-      *status = Fail("steady", err);
-      return;
-    }
+    if (cmd->count("--settle") > 0) a->opt.settle_from_log = false;
     SteadyReport rep;
-    if (!ExtractSteady(raw, a->opt, &steady, &rep, &err)) {
+    Progress progress(stderr);
+    const double t0 = ProgressSeconds();
+    auto show = [&](uint64_t rows, uint64_t bytes, uint64_t size) {
+      if (progress.due() && ProgressSeconds() - t0 > 1.0)
+        progress.Show("steady: " + ReadProgressLine(rows, bytes, size, ProgressSeconds() - t0));
+    };
+    const bool ok = ExtractSteadyFromFile(a->in, a->opt, a->threads, show, &steady, &rep, &err);
+    progress.Finish();
+    if (!ok) {
       *status = Fail("steady", err);
       return;
     }
-    std::printf("%s: %zu rows, %d setpoints: %d kept, %zu dropped\n", a->in.c_str(), raw.rows(), rep.segments, rep.kept,
-                rep.dropped.size());
+    std::printf("%s: %llu rows, %d setpoints: %d kept, %zu dropped\n", a->in.c_str(),
+                static_cast<unsigned long long>(rep.rows), rep.segments, rep.kept, rep.dropped.size());
+    if (!rep.rig.empty()) std::printf("rig: %s (its channels only; the rig line is carried into the output)\n", rep.rig.c_str());
     for (const auto& d : rep.dropped) std::printf("  dropped setpoint at line %d: %s\n", d.first_line, d.reason.c_str());
-    if (!WriteFileAtomically(a->out, FormatCsv(steady, {"steady samples from " + a->in}), &err)) {
+    std::vector<std::string> comments = {"steady samples from " + a->in};
+    comments.insert(comments.end(), steady.comments.begin(), steady.comments.end());
+    if (!WriteFileAtomically(a->out, FormatCsv(steady, comments), &err)) {
       *status = Fail("steady", err);
       return;
     }

@@ -32,12 +32,14 @@ static void AddRecordCommand(CLI::App& app, int* status) {
       "disconnects and out-of-range samples are counted per setpoint and reported.\n"
       "Ctrl-C: rotors to zero, files closed consistently; continue later with --resume (the plan's\n"
       "sha256 must match). Exit status: 0 complete, 3 interrupted (resumable), 1 error.\n"
-      "Dry run without hardware: --sensor sim --actuators sim (the sim/aero truth, 500 Hz, noise),\n"
+      "Progress on stderr: redrawn on a terminal; on a pipe or log file one line every few seconds.\n"
+      "Dry run without hardware: --sensor sim --actuators sim (the sim/aero truth, --sim-rate Hz, noise),\n"
       "e.g. float-ident record --plan plan.csv --sensor sim --actuators sim --settle 0.1 --record 0.2");
   struct Args {
     std::string plan, sensor, actuators, out = "raw.csv", summary;
     SensorSettings ss;
     RecordOptions opt;
+    SimBenchOptions sim;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--plan", a->plan, "plan from 'float-ident plan'")->required()->check(CLI::ExistingFile);
@@ -61,6 +63,9 @@ static void AddRecordCommand(CLI::App& app, int* status) {
   cmd->add_flag("--bias", a->opt.bias, "bias (tare) the sensor with the rotors at zero before the sweep");
   cmd->add_flag("--resume", a->opt.resume, "continue an interrupted recording with the rest of the plan");
   cmd->add_option("--max-steps", a->opt.max_steps, "stop (resumable) after this many setpoints");
+  cmd->add_option("--sim-rate", a->sim.rate_hz, "--sensor sim: sample rate, Hz (the sensor runs in real time)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 100000.0));
   cmd->callback([a, status]() {
     std::string text, err;
     Plan plan;
@@ -78,7 +83,7 @@ static void AddRecordCommand(CLI::App& app, int* status) {
     ForceTorqueSensor* sensor = nullptr;
     ActuatorDriver* act = nullptr;
     if (a->sensor == "sim") {
-      sim = std::make_unique<SimulatedBench>();
+      sim = std::make_unique<SimulatedBench>(a->sim);
       sensor = sim->sensor();
       act = sim->actuators();
     } else {

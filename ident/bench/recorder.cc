@@ -10,6 +10,7 @@
 #include <set>
 
 #include "ident/io/bench_log.h"
+#include "ident/io/progress.h"
 #include "ident/sensors/io_fd.h"
 #include "runtime/io/atomic_file.h"
 #include "runtime/io/csv_table.h"
@@ -184,14 +185,6 @@ struct Accum {
   int n = 0;
 };
 
-std::string FormatDuration(double s) {
-  if (!(s >= 0) || !std::isfinite(s)) return "?";
-  char b[32];
-  const long v = std::lround(s);
-  std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", v / 3600, (v / 60) % 60, v % 60);
-  return b;
-}
-
 }  // namespace
 
 bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* sensor, ActuatorDriver* act,
@@ -218,18 +211,22 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
   if (resuming && !PrepareResume(opt, hash, plan, &done, &t_offset, rep, error)) return false;
   rep->steps_done_before = static_cast<int>(done.size());
 
+  Progress progress(opt.progress);
   auto event = [&](double t, const std::string& what, AppendFile* raw) {
     char head[64];
     std::snprintf(head, sizeof head, "t=%.3f: ", t);
     rep->events.push_back(head + what);
     if (raw) raw->buf() += "# event " + std::string(head) + what + "\n";
-    if (opt.progress) std::fprintf(opt.progress, "\nevent %s%s\n", head, what.c_str());
+    progress.Event("event " + std::string(head) + what);
   };
 
   AppendFile raw, sum;
   if (!raw.Open(opt.raw_path, error) || !sum.Open(opt.summary_path, error)) return false;
   if (!resuming) {
-    const std::string head = "# float-ident record\n# plan sha256 " + hash + "\n# rig: " + RigName(plan.rig) +
+    static const char* kChannel[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+    const std::string lateral =
+        plan.rig == Rig::kLateral ? "\n# lateral channel: " + std::string(kChannel[opt.lateral_channel]) : "";
+    const std::string head = "# float-ident record\n# plan sha256 " + hash + "\n# rig: " + RigName(plan.rig) + lateral +
                              "\n# sensor: " + sensor->Describe() +
                              "\n# units: t s, eta fraction, deflections deg, F N, T N*m (sensor frame)\n";
     raw.buf() = head + kRawHeader;
@@ -277,7 +274,6 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
   int steps_run = 0;
   const double t_run = now();
   std::string end_reason = "complete";
-  double last_print = -1;
   LinkStats base = sensor->stats();
 
   for (size_t k = 0; k < plan.points.size(); ++k) {
@@ -395,20 +391,18 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
         if (!raw.Flush(error)) return false;
         last_flush = ts;
       }
-      if (opt.progress) {
-        if (tn - last_print > 0.5) {
-          last_print = tn;
-          const int remaining = rep->steps_total - rep->steps_done_before - rep->steps_done;
-          const double per = rep->steps_done > 0 ? (t_step - t_run) / rep->steps_done : opt.settle_s + opt.record_s;
-          const LinkStats& ls = sensor->stats();
-          std::fprintf(opt.progress, "\rstep %zu/%d  %3.0f%%  left ~%s  lost %llu  reordered %llu  disconnects %d   ",
-                       k + 1, rep->steps_total,
-                       100.0 * (rep->steps_done_before + rep->steps_done) / std::max(1, rep->steps_total),
-                       FormatDuration(per * remaining - (tn - t_step)).c_str(),
-                       static_cast<unsigned long long>(ls.lost - base.lost),
-                       static_cast<unsigned long long>(ls.reordered - base.reordered), rep->disconnects);
-          std::fflush(opt.progress);
-        }
+      if (progress.due()) {
+        const int remaining = rep->steps_total - rep->steps_done_before - rep->steps_done;
+        const double per = rep->steps_done > 0 ? (t_step - t_run) / rep->steps_done : opt.settle_s + opt.record_s;
+        const LinkStats& ls = sensor->stats();
+        char line[200];
+        std::snprintf(line, sizeof line, "step %zu/%d  %3.0f%%  left ~%s  rows %llu  lost %llu  reordered %llu  disconnects %d",
+                      k + 1, rep->steps_total,
+                      100.0 * (rep->steps_done_before + rep->steps_done) / std::max(1, rep->steps_total),
+                      FormatDuration(per * remaining - (tn - t_step)).c_str(),
+                      static_cast<unsigned long long>(rep->raw_rows), static_cast<unsigned long long>(ls.lost - base.lost),
+                      static_cast<unsigned long long>(ls.reordered - base.reordered), rep->disconnects);
+        progress.Show(line);
       }
     }
     if (!step_ok) break;
@@ -454,7 +448,7 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
   rep->link.crc_errors -= base.crc_errors;
   rep->link.flagged -= base.flagged;
   sensor->Stop();
-  if (opt.progress) std::fprintf(opt.progress, "\n");
+  progress.Finish();
   char tail[256];
   std::snprintf(tail, sizeof tail, "# end: %s (lost %llu, reordered %llu, duplicates %llu, malformed %llu, disconnects %d)\n",
                 end_reason.c_str(), static_cast<unsigned long long>(rep->link.lost),

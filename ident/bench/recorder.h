@@ -20,6 +20,8 @@
 // interrupted one) are cut off (reported as an event), and the remaining steps run in order.
 // Link problems (packet loss, reordering, duplicates, disconnects, out-of-range readings)
 // are counted per setpoint and in total and reported; no received sample is discarded.
+// The lateral rig's raw file also names the sensor channel along body x ("# lateral channel: Fy").
+// Progress (opt.progress): redrawn on a terminal, a line every few seconds on a pipe or file.
 // Stop (Ctrl-C, *stop != 0): the rotors are commanded to zero (and the sink's ack awaited),
 // the files are flushed and closed with an "# end: interrupted" line: a consistent, resumable
 // state. A disconnect longer than give_up_s ends the run the same way ("aborted").

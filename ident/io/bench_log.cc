@@ -47,24 +47,40 @@ ColumnSpec BenchColumnSpec(std::string_view n) {
   return s;
 }
 
+static bool CheckBenchLog(const std::string& source, CsvTable* log, std::string* error);
+
 bool ParseBenchLog(std::string_view text, const std::string& source, CsvTable* log, std::string* error) {
   if (!ParseCsv(text, source, BenchColumnSpec, log, error)) return false;
-  if (!log->has("eta1")) {
+  return CheckBenchLog(source, log, error);
+}
+
+bool CheckBenchColumns(const std::vector<std::string>& names, const std::string& source, std::string* error) {
+  auto has = [&](const std::string& n) { return std::find(names.begin(), names.end(), n) != names.end(); };
+  if (!has("eta1")) {
     *error = source + ": missing required column 'eta1' (inputs are eta1 eta2 theta1 theta2 delta1 delta2)";
     return false;
   }
-  std::vector<int> measured;
-  for (const auto& m : kMeasuredNames)
-    if (log->has(m)) measured.push_back(log->find(m));
-  if (measured.empty()) {
+  if (std::none_of(kMeasuredNames.begin(), kMeasuredNames.end(), has)) {
     *error = source + ": missing required column: no measured column (any of Fx Fy Fz Tx Ty Tz)";
     return false;
   }
+  return true;
+}
+
+std::string RowWithoutMeasurement(const std::string& source, int line) {
+  return source + ":" + std::to_string(line) + ":1: row has no measurement (all of the measured columns are empty)";
+}
+
+static bool CheckBenchLog(const std::string& source, CsvTable* log, std::string* error) {
+  if (!CheckBenchColumns(log->names, source, error)) return false;
+  std::vector<int> measured;
+  for (const auto& m : kMeasuredNames)
+    if (log->has(m)) measured.push_back(log->find(m));
   for (size_t r = 0; r < log->rows(); ++r) {
     bool any = false;
     for (int c : measured) any |= !std::isnan(log->cols[c][r]);
     if (!any) {
-      *error = source + ":" + std::to_string(log->line_of_row[r]) + ":1: row has no measurement (all of the measured columns are empty)";
+      *error = RowWithoutMeasurement(source, log->line_of_row[r]);
       return false;
     }
   }
@@ -72,9 +88,9 @@ bool ParseBenchLog(std::string_view text, const std::string& source, CsvTable* l
 }
 
 bool ReadBenchLog(const std::string& path, CsvTable* log, std::string* error) {
-  std::string text;
-  if (!ReadWholeFile(path, &text, error)) return false;
-  return ParseBenchLog(text, path, log, error);
+  // Streamed from the file (plain, .gz or .zst): no copy of the whole text.
+  if (!ReadCsvFile(path, BenchColumnSpec, log, error)) return false;
+  return CheckBenchLog(path, log, error);
 }
 
 std::vector<std::string> AuxiliaryNames(const CsvTable& log) {

@@ -23,6 +23,11 @@ ColumnSpec BenchColumnSpec(std::string_view name);
 bool ReadBenchLog(const std::string& path, CsvTable* log, std::string* error);
 bool ParseBenchLog(std::string_view text, const std::string& source, CsvTable* log, std::string* error);
 
+// The column checks of ReadBenchLog, on a header alone (for readers that stream the rows),
+// and its message for a row without any measurement.
+bool CheckBenchColumns(const std::vector<std::string>& names, const std::string& source, std::string* error);
+std::string RowWithoutMeasurement(const std::string& source, int line);
+
 // Auxiliary channel names of a log, in column order.
 std::vector<std::string> AuxiliaryNames(const CsvTable& log);
 
