@@ -34,9 +34,9 @@ static void AddSteadyCommand(CLI::App& app, int* status) {
   cmd->add_option("--window", a->opt.window_s, "average only the last this many seconds (0: all after settling)")->capture_default_str();
   cmd->add_option("--min-samples", a->opt.min_samples, "fewest samples a kept setpoint averages")->capture_default_str();
   cmd->add_option("--drift-sigma", a->opt.drift_sigma, "settledness limit, in standard errors")->capture_default_str();
-  cmd->add_option("--threads", a->threads, "1: parse and extract on one thread; 2: parse on a second thread")
+  cmd->add_option("--threads", a->threads, "parse threads (1: parse and extract on one thread)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 2));
+      ->check(CLI::Range(1, 16));
   cmd->callback([a, status, cmd]() {
     CsvTable steady;
     std::string err;

@@ -83,7 +83,7 @@ bool ExtractSteady(const CsvTable& raw, const SteadyOptions& opt, CsvTable* stea
                    std::string* error);
 
 // Streams a raw log file (plain, .gz or .zst) through the extractor: one pass, the parse on a
-// second thread when threads > 1. The file is checked as ReadBenchLog checks it. progress (or
+// `threads` worker threads when threads > 1 (the extraction on this one). The file is checked as ReadBenchLog checks it. progress (or
 // nullptr) is called after every block with the rows and file bytes read so far.
 bool ExtractSteadyFromFile(const std::string& path, const SteadyOptions& opt, int threads,
                            const std::function<void(uint64_t rows, uint64_t bytes, uint64_t file_size)>& progress,

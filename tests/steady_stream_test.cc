@@ -149,6 +149,16 @@ TEST(SteadyStream, ErrorsNameFileLineAndColumnAndRowsWithoutMeasurementAreRefuse
     EXPECT_FALSE(ExtractSteadyFromFile(path, SteadyOptions{}, threads, nullptr, &st, &rep, &err));
     EXPECT_NE(err.find(path + ":100003:11: non-numeric value '1x' in column 'Fz'"), std::string::npos) << err;
   }
+  // An auxiliary column that holds text early is not checked later, even when a later chunk
+  // is parsed (in parallel) before the text was seen: 1e999 there is no error.
+  std::string aux = "t,eta1,Fz,vbat\n0,0.5,18,x\n";
+  for (int i = 1; i < 60000; ++i) aux += std::to_string(i * 1e-3) + ",0.5,18," + (i == 59000 ? "1e999" : "12.5") + "\n";
+  test::WriteFile(path, aux);
+  for (int threads : {1, 2}) {
+    ASSERT_TRUE(ExtractSteadyFromFile(path, SteadyOptions{}, threads, nullptr, &st, &rep, &err)) << err;
+    EXPECT_FALSE(st.has("vbat"));
+    EXPECT_EQ(rep.rows, 60000u);
+  }
   test::WriteFile(path, "t,eta1,Fz\n0,0.5,1\n0.1,0.5,\n");
   EXPECT_FALSE(ExtractSteadyFromFile(path, SteadyOptions{}, 2, nullptr, &st, &rep, &err));
   EXPECT_NE(err.find(path + ":3:1: row has no measurement"), std::string::npos) << err;

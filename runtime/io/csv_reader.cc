@@ -256,8 +256,8 @@ CsvReader::CsvReader(std::unique_ptr<ByteSource> src, std::string source, size_t
     : src_(std::move(src)), source_(std::move(source)), buf_(std::max<size_t>(buffer_bytes, 64)) {}
 CsvReader::~CsvReader() = default;
 
-std::string CsvReader::Where(size_t col) const {
-  return source_ + ":" + std::to_string(line_no_) + ":" + std::to_string(col) + ": ";
+std::string CsvReader::Where(int line_no, size_t col) const {
+  return source_ + ":" + std::to_string(line_no) + ":" + std::to_string(col) + ": ";
 }
 
 bool CsvReader::NextLine(std::string_view* line, std::string* error) {
@@ -314,12 +314,12 @@ bool CsvReader::ReadHeader(const ColumnClassifier& classify, std::string* error)
       std::string_view field = line.substr(start, comma == std::string_view::npos ? line.size() - start : comma - start);
       std::string name(Trim(field));
       if (name.empty()) {
-        *error = Where(start + 1) + "empty column name in the header (field " + std::to_string(names_.size() + 1) + ")";
+        *error = Where(line_no_, start + 1) + "empty column name in the header (field " + std::to_string(names_.size() + 1) + ")";
         return false;
       }
       auto [it, inserted] = seen.emplace(name, names_.size());
       if (!inserted) {
-        *error = Where(start + 1) + "duplicate column name '" + name + "' (fields " + std::to_string(it->second + 1) +
+        *error = Where(line_no_, start + 1) + "duplicate column name '" + name + "' (fields " + std::to_string(it->second + 1) +
                  " and " + std::to_string(names_.size() + 1) + ")";
         return false;
       }
@@ -335,7 +335,8 @@ bool CsvReader::ReadHeader(const ColumnClassifier& classify, std::string* error)
   return false;
 }
 
-bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error) {
+bool CsvReader::ParseRow(std::string_view line, int line_no, std::vector<bool>& is_text, double* out,
+                         std::string* error) const {
   const size_t ncols = names_.size();
   const char* const base = line.data();
   const char* const lend = base + line.size();
@@ -348,7 +349,7 @@ bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error)
     if (field >= ncols) {
       size_t count = ncols + 1;
       for (const char* q = stop; q < lend; ++q) count += *q == ',';
-      *error = Where(start + 1) + "wrong column count: " + std::to_string(count) + " fields, the header has " +
+      *error = Where(line_no, start + 1) + "wrong column count: " + std::to_string(count) + " fields, the header has " +
                std::to_string(ncols);
       return false;
     }
@@ -359,11 +360,11 @@ bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error)
     double v = std::numeric_limits<double>::quiet_NaN();
     if (b == e) {
       if (specs_[field].kind == ColumnSpec::kRequired) {
-        *error = Where(b == stop ? start + 1 : static_cast<size_t>(b - base) + 1) + "empty cell in column '" + names_[field] +
+        *error = Where(line_no, b == stop ? start + 1 : static_cast<size_t>(b - base) + 1) + "empty cell in column '" + names_[field] +
                  "', where a number is required";
         return false;
       }
-    } else if (!is_text_[field]) {
+    } else if (!is_text[field]) {
       const ColumnSpec& spec = specs_[field];
       const char* nb = *b == '+' ? b + 1 : b;
       const auto res = ParseDouble(nb, e, &v);
@@ -371,21 +372,21 @@ bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error)
       if (res.ec != std::errc() || res.ptr != e) {
         const std::string cell(b, e);
         if (res.ec == std::errc::result_out_of_range) {
-          *error = Where(col) + "number out of range '" + cell + "' in column '" + names_[field] + "'";
+          *error = Where(line_no, col) + "number out of range '" + cell + "' in column '" + names_[field] + "'";
           return false;
         }
         if (spec.kind != ColumnSpec::kAuxiliary) {
-          *error = Where(col) + "non-numeric value '" + cell + "' in column '" + names_[field] + "'";
+          *error = Where(line_no, col) + "non-numeric value '" + cell + "' in column '" + names_[field] + "'";
           return false;
         }
-        is_text_[field] = true;
+        is_text[field] = true;
         v = std::numeric_limits<double>::quiet_NaN();
       } else if (!std::isfinite(v)) {
-        *error = Where(col) + (std::isnan(v) ? "NaN" : "Inf") + " in column '" + names_[field] +
+        *error = Where(line_no, col) + (std::isnan(v) ? "NaN" : "Inf") + " in column '" + names_[field] +
                  "', where a finite number is required";
         return false;
       } else if (v < spec.min || v > spec.max) {
-        *error = Where(col) + "value " + FormatValue(v) + " in column '" + names_[field] +
+        *error = Where(line_no, col) + "value " + FormatValue(v) + " in column '" + names_[field] +
                  "' is outside its physical range [" + FormatValue(spec.min) + ", " + FormatValue(spec.max) + "]" +
                  (spec.unit.empty() ? "" : " " + spec.unit);
         return false;
@@ -397,7 +398,7 @@ bool CsvReader::ParseRow(std::string_view line, double* out, std::string* error)
     p = comma + 1;
   }
   if (field != ncols) {
-    *error = Where(line.size() + 1) + "wrong column count: " + std::to_string(field) + " fields, the header has " +
+    *error = Where(line_no, line.size() + 1) + "wrong column count: " + std::to_string(field) + " fields, the header has " +
              std::to_string(ncols);
     return false;
   }
@@ -421,7 +422,7 @@ bool CsvReader::ReadBlock(size_t max_rows, CsvRowBlock* block, std::string* erro
       comments_.emplace_back(Trim(Trim(line).substr(1)));
       continue;
     }
-    if (!ParseRow(line, block->values.data() + r * ncols, error)) return false;
+    if (!ParseRow(line, line_no_, is_text_, block->values.data() + r * ncols, error)) return false;
     block->lines.push_back(line_no_);
     ++r;
   }
@@ -429,6 +430,68 @@ bool CsvReader::ReadBlock(size_t max_rows, CsvRowBlock* block, std::string* erro
   block->values.resize(r * ncols);
   block->bytes = src_->consumed();
   rows_ += r;
+  return true;
+}
+
+bool CsvReader::ReadChunk(size_t want, std::string* out, std::string* error) {
+  out->clear();
+  for (;;) {
+    if (eof_ || end_ - pos_ >= want) {
+      if (eof_) {
+        out->assign(buf_.data() + pos_, end_ - pos_);
+        pos_ = end_;
+        return true;
+      }
+      // The last line end within the first `want` bytes (or after them, for a long line).
+      const void* nl = memrchr(buf_.data() + pos_, '\n', want);
+      if (!nl) nl = std::memchr(buf_.data() + pos_ + want, '\n', end_ - pos_ - want);
+      if (nl) {
+        const size_t e = static_cast<size_t>(static_cast<const char*>(nl) - buf_.data()) + 1;
+        out->assign(buf_.data() + pos_, e - pos_);
+        pos_ = e;
+        return true;
+      }
+    }
+    if (pos_ > 0) {
+      std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
+      end_ -= pos_;
+      pos_ = 0;
+    }
+    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
+    const long n = src_->Read(buf_.data() + end_, buf_.size() - end_, error);
+    if (n < 0) return false;
+    if (n == 0) eof_ = true;
+    end_ += static_cast<size_t>(n);
+  }
+}
+
+bool CsvReader::ParseChunk(std::string_view chunk, int first_line, std::vector<bool>* is_text, CsvRowBlock* block,
+                           std::vector<std::string>* comments, int* lines, std::string* error) const {
+  const size_t ncols = names_.size();
+  block->ncols = ncols;
+  block->lines.clear();
+  block->values.clear();
+  int line_no = first_line;
+  size_t pos = 0;
+  while (pos < chunk.size()) {
+    const void* nl = std::memchr(chunk.data() + pos, '\n', chunk.size() - pos);
+    const size_t e = nl ? static_cast<size_t>(static_cast<const char*>(nl) - chunk.data()) : chunk.size();
+    std::string_view line = chunk.substr(pos, e - pos);
+    pos = e + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    size_t i = 0;
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    if (i == line.size() || (line[i] == '\r' && Trim(line).empty())) continue;
+    if (line[i] == '#') {
+      comments->emplace_back(Trim(Trim(line).substr(1)));
+      continue;
+    }
+    block->values.resize(block->values.size() + ncols);
+    if (!ParseRow(line, line_no, *is_text, block->values.data() + block->values.size() - ncols, error)) return false;
+    block->lines.push_back(line_no);
+  }
+  *lines = line_no - first_line;
   return true;
 }
 
@@ -442,70 +505,111 @@ bool ForEachCsvBlock(CsvReader* reader, size_t block_rows, int threads,
       if (!consume(b, error)) return false;
     }
   }
-  // Three blocks circulate: one being parsed, one being consumed, one ready.
+  // Chunks of about 512 kB are cut at line ends here, parsed by `threads` workers, and handed to
+  // `consume` in file order. A worker numbers its lines from the chunk's start; the order
+  // fixes them up. Its view of which columns hold text may be stale (a column found to hold
+  // text in an earlier chunk still being parsed), which only changes values of columns that
+  // are dropped in the end; but a chunk that failed is parsed again, in order, so the error
+  // reported is the one the sequential reader reports.
+  struct Job {
+    std::string bytes;
+    CsvRowBlock block;
+    std::vector<std::string> comments;
+    std::vector<bool> text;
+    int lines = 0;
+    uint64_t consumed = 0;
+    bool ok = true, done = false;
+    std::string error;
+  };
+  const size_t kChunk = size_t{1} << 19, kInFlight = static_cast<size_t>(threads) + 2;
   std::mutex mu;
   std::condition_variable cv;
-  std::deque<CsvRowBlock*> free_q, full_q;
-  std::vector<CsvRowBlock> blocks(3);
-  for (auto& b : blocks) free_q.push_back(&b);
-  bool producer_done = false, stop = false, produced_error = false;
-  std::string perr;
-  std::thread producer([&]() {
+  std::deque<Job*> todo;
+  bool quit = false;
+  auto work = [&]() {
     for (;;) {
-      CsvRowBlock* b;
+      Job* j;
       {
         std::unique_lock<std::mutex> l(mu);
-        cv.wait(l, [&] { return stop || !free_q.empty(); });
-        if (stop) break;
-        b = free_q.front();
-        free_q.pop_front();
+        cv.wait(l, [&] { return quit || !todo.empty(); });
+        if (todo.empty()) return;
+        j = todo.front();
+        todo.pop_front();
       }
-      std::string e;
-      const bool ok = reader->ReadBlock(block_rows, b, &e);
+      j->ok = reader->ParseChunk(j->bytes, 0, &j->text, &j->block, &j->comments, &j->lines, &j->error);
       std::lock_guard<std::mutex> l(mu);
-      if (!ok) {
-        produced_error = true;
-        perr = e;
-        break;
-      }
-      if (b->rows() == 0) break;
-      full_q.push_back(b);
+      j->done = true;
       cv.notify_all();
     }
-    std::lock_guard<std::mutex> l(mu);
-    producer_done = true;
-    cv.notify_all();
-  });
-  bool ok = true;
-  for (;;) {
-    CsvRowBlock* b;
+  };
+  std::vector<std::thread> workers;
+  for (int i = 0; i < threads; ++i) workers.emplace_back(work);
+  std::deque<std::unique_ptr<Job>> flight;
+  std::vector<std::unique_ptr<Job>> spare;
+  bool at_end = false, ok = true;
+  while (ok) {
+    while (!at_end && flight.size() < kInFlight) {
+      std::unique_ptr<Job> j;
+      if (spare.empty()) {
+        j = std::make_unique<Job>();
+      } else {
+        j = std::move(spare.back());
+        spare.pop_back();
+      }
+      if (!reader->ReadChunk(kChunk, &j->bytes, error)) {
+        ok = false;
+        break;
+      }
+      if (j->bytes.empty()) {
+        at_end = true;
+        break;
+      }
+      j->consumed = reader->src_->consumed();
+      j->text = reader->is_text_;
+      j->comments.clear();
+      j->ok = true;
+      j->done = false;
+      std::lock_guard<std::mutex> l(mu);
+      todo.push_back(j.get());
+      flight.push_back(std::move(j));
+      cv.notify_all();
+    }
+    if (!ok || flight.empty()) break;
+    Job* j = flight.front().get();
     {
       std::unique_lock<std::mutex> l(mu);
-      cv.wait(l, [&] { return producer_done || !full_q.empty(); });
-      if (full_q.empty()) break;  // the producer is done and everything was consumed
-      b = full_q.front();
-      full_q.pop_front();
+      cv.wait(l, [&] { return j->done; });
     }
-    if (!consume(*b, error)) {
-      ok = false;
-      break;
+    const int first = reader->line_no_;
+    if (!j->ok) {  // again, in order, with the text columns as they are now
+      std::vector<bool> text = reader->is_text_;
+      j->comments.clear();
+      if (!reader->ParseChunk(j->bytes, first, &text, &j->block, &j->comments, &j->lines, error)) {
+        ok = false;
+        break;
+      }
+      reader->is_text_ = text;
+    } else {
+      for (auto& line : j->block.lines) line += first;
+      for (size_t c = 0; c < j->text.size(); ++c)
+        if (j->text[c]) reader->is_text_[c] = true;
     }
-    std::lock_guard<std::mutex> l(mu);
-    free_q.push_back(b);
-    cv.notify_all();
+    reader->line_no_ += j->lines;
+    for (auto& c : j->comments) reader->comments_.push_back(std::move(c));
+    reader->rows_ += j->block.rows();
+    j->block.bytes = j->consumed;
+    if (j->block.rows() > 0 && !consume(j->block, error)) ok = false;
+    spare.push_back(std::move(flight.front()));
+    flight.pop_front();
   }
   {
     std::lock_guard<std::mutex> l(mu);
-    stop = true;
+    quit = true;
+    todo.clear();
     cv.notify_all();
   }
-  producer.join();
-  if (!ok) return false;
-  if (produced_error) {
-    *error = perr;
-    return false;
-  }
-  return true;
+  for (auto& w : workers) w.join();
+  return ok;
 }
 
 }  // namespace flt

@@ -66,8 +66,16 @@ class CsvReader {
 
  private:
   bool NextLine(std::string_view* line, std::string* error);  // false at the end or on error
-  bool ParseRow(std::string_view line, double* out, std::string* error);
-  std::string Where(size_t col) const;
+  bool ParseRow(std::string_view line, int line_no, std::vector<bool>& is_text, double* out, std::string* error) const;
+  std::string Where(int line_no, size_t col) const;
+  friend struct CsvChunk;
+  friend bool ForEachCsvBlock(CsvReader*, size_t, int, const std::function<bool(const CsvRowBlock&, std::string*)>&,
+                              std::string*);
+  // Parallel parse: the next bytes ending at a line end (empty at the end), and the rows of
+  // such a chunk, numbered from line first_line + 1 (is_text: the text columns so far).
+  bool ReadChunk(size_t want, std::string* out, std::string* error);
+  bool ParseChunk(std::string_view chunk, int first_line, std::vector<bool>* is_text, CsvRowBlock* block,
+                  std::vector<std::string>* comments, int* lines, std::string* error) const;
 
   std::unique_ptr<ByteSource> src_;
   std::string source_;
@@ -84,8 +92,10 @@ class CsvReader {
 // The whole table through a reader (ParseCsv and ReadCsvFile are this).
 bool ReadCsv(CsvReader* reader, const ColumnClassifier& classify, CsvTable* out, std::string* error);
 
-// Reads every block of *reader, parsing on a second thread while `consume` runs on this one
-// (threads == 1: both on this thread). Stops at the first error of either side; `consume`
+// Reads every block of *reader and hands it to `consume`, in file order, on this thread.
+// threads == 1: the parse runs here too; threads > 1: that many workers parse chunks of about
+// 512 kB in parallel while this thread reads ahead and consumes (rows, comments, text columns
+// and errors are exactly the sequential reader's). Stops at the first error; `consume`
 // returns false with *error set to stop.
 bool ForEachCsvBlock(CsvReader* reader, size_t block_rows, int threads,
                      const std::function<bool(const CsvRowBlock&, std::string*)>& consume, std::string* error);
