@@ -210,6 +210,16 @@ std::string FormatValue(double v) {
   return s;
 }
 
+// False for a blank line and for a comment (kept in *comments; it may follow blanks).
+bool IsDataLine(std::string_view line, std::vector<std::string>* comments) {
+  size_t i = 0;
+  while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+  if (i == line.size() || (line[i] == '\r' && Trim(line).empty())) return false;
+  if (line[i] != '#') return true;
+  comments->emplace_back(Trim(Trim(line).substr(1)));
+  return false;
+}
+
 // A number as std::from_chars reads it. fast_float first; anything but a normal finite value
 // (zero, subnormal, out of range, inf, nan, malformed) is read again by std::from_chars, so
 // the verdicts and messages are the library's.
@@ -279,34 +289,34 @@ bool CsvReader::NextLine(std::string_view* line, std::string* error) {
       return true;
     }
     if (eof_) return false;
-    // Keep the partial line, grow the buffer when a single line fills it, read more.
-    if (pos_ > 0) {
-      std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
-      end_ -= pos_;
-      pos_ = 0;
-    }
-    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
-    const long n = src_->Read(buf_.data() + end_, buf_.size() - end_, error);
-    if (n < 0) {
+    if (!Fill(error)) {
       eof_ = true;
       end_ = pos_;
       return false;
     }
-    if (n == 0) eof_ = true;
-    end_ += static_cast<size_t>(n);
   }
+}
+
+bool CsvReader::Fill(std::string* error) {
+  // Keep the partial line, grow the buffer when a single line fills it, read more.
+  if (pos_ > 0) {
+    std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
+    end_ -= pos_;
+    pos_ = 0;
+  }
+  if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
+  const long n = src_->Read(buf_.data() + end_, buf_.size() - end_, error);
+  if (n < 0) return false;
+  if (n == 0) eof_ = true;
+  end_ += static_cast<size_t>(n);
+  return true;
 }
 
 bool CsvReader::ReadHeader(const ColumnClassifier& classify, std::string* error) {
   std::string_view line;
   error->clear();
   while (NextLine(&line, error)) {
-    std::string_view trimmed = Trim(line);
-    if (trimmed.empty()) continue;
-    if (trimmed.front() == '#') {
-      comments_.emplace_back(Trim(trimmed.substr(1)));
-      continue;
-    }
+    if (!IsDataLine(line, &comments_)) continue;
     std::unordered_map<std::string, size_t> seen;
     size_t start = 0;
     while (true) {
@@ -414,14 +424,7 @@ bool CsvReader::ReadBlock(size_t max_rows, CsvRowBlock* block, std::string* erro
   std::string_view line;
   size_t r = 0;
   while (r < max_rows && NextLine(&line, error)) {
-    // Blank lines and comments (a comment may follow leading blanks).
-    size_t i = 0;
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-    if (i == line.size() || (line[i] == '\r' && Trim(line).empty())) continue;
-    if (line[i] == '#') {
-      comments_.emplace_back(Trim(Trim(line).substr(1)));
-      continue;
-    }
+    if (!IsDataLine(line, &comments_)) continue;
     if (!ParseRow(line, line_no_, is_text_, block->values.data() + r * ncols, error)) return false;
     block->lines.push_back(line_no_);
     ++r;
@@ -452,16 +455,7 @@ bool CsvReader::ReadChunk(size_t want, std::string* out, std::string* error) {
         return true;
       }
     }
-    if (pos_ > 0) {
-      std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
-      end_ -= pos_;
-      pos_ = 0;
-    }
-    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
-    const long n = src_->Read(buf_.data() + end_, buf_.size() - end_, error);
-    if (n < 0) return false;
-    if (n == 0) eof_ = true;
-    end_ += static_cast<size_t>(n);
+    if (!Fill(error)) return false;
   }
 }
 
@@ -480,13 +474,7 @@ bool CsvReader::ParseChunk(std::string_view chunk, int first_line, std::vector<b
     pos = e + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    size_t i = 0;
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-    if (i == line.size() || (line[i] == '\r' && Trim(line).empty())) continue;
-    if (line[i] == '#') {
-      comments->emplace_back(Trim(Trim(line).substr(1)));
-      continue;
-    }
+    if (!IsDataLine(line, comments)) continue;
     block->values.resize(block->values.size() + ncols);
     if (!ParseRow(line, line_no, *is_text, block->values.data() + block->values.size() - ncols, error)) return false;
     block->lines.push_back(line_no);

@@ -66,6 +66,7 @@ class CsvReader {
 
  private:
   bool NextLine(std::string_view* line, std::string* error);  // false at the end or on error
+  bool Fill(std::string* error);  // compacts, grows when full, reads more
   bool ParseRow(std::string_view line, int line_no, std::vector<bool>& is_text, double* out, std::string* error) const;
   std::string Where(int line_no, size_t col) const;
   friend struct CsvChunk;
