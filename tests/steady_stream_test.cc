@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "ident/io/bench_log.h"
+#include "ident/io/progress.h"
 #include "ident/steady.h"
 #include "runtime/io/csv_reader.h"
 #include "runtime/model/polynomial.h"
@@ -261,6 +262,38 @@ TEST(CsvReader, CommentsAreKeptAndCompressedFilesReadLikePlainOnes) {
   ASSERT_TRUE(r.ReadBlock(10, &b, &err)) << err;
   ASSERT_EQ(b.rows(), 1u);
   EXPECT_EQ(b.row(0)[301], 1.25);
+}
+
+}  // namespace
+}  // namespace flt
+
+namespace flt {
+namespace {
+
+std::string ProgressText(bool tty) {
+  FILE* f = std::tmpfile();
+  Progress p(f, tty, 3600.0);
+  for (int i = 0; i < 50; ++i)
+    if (p.due()) p.Show("rows " + std::to_string(i));
+  p.Event("event x");
+  p.Finish();
+  std::rewind(f);
+  std::string s;
+  char buf[256];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+  std::fclose(f);
+  return s;
+}
+
+TEST(Progress, APipeGetsRareFullLinesATerminalARedraw) {
+  // A pipe: the first update, then nothing for the period; whole lines, no carriage return.
+  EXPECT_EQ(ProgressText(false), "rows 0\nevent x\n");
+  // A terminal: redrawn in place (at most 5 per second, so 50 quick calls draw once).
+  const std::string tty = ProgressText(true);
+  EXPECT_NE(tty.find("\rrows 0"), std::string::npos) << tty;
+  EXPECT_EQ(tty.find("rows 1"), std::string::npos) << tty;
+  EXPECT_NE(tty.find("event x\n"), std::string::npos) << tty;
 }
 
 }  // namespace
