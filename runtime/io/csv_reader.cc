@@ -419,18 +419,18 @@ bool CsvReader::ReadBlock(size_t max_rows, CsvRowBlock* block, std::string* erro
   const size_t ncols = names_.size();
   block->ncols = ncols;
   block->lines.clear();
-  block->values.resize(std::max<size_t>(max_rows, 1) * ncols);
+  block->values.clear();  // grows with the rows read (its capacity stays for the next block)
   error->clear();
   std::string_view line;
   size_t r = 0;
   while (r < max_rows && NextLine(&line, error)) {
     if (!IsDataLine(line, &comments_)) continue;
+    block->values.resize((r + 1) * ncols);
     if (!ParseRow(line, line_no_, is_text_, block->values.data() + r * ncols, error)) return false;
     block->lines.push_back(line_no_);
     ++r;
   }
   if (!error->empty()) return false;
-  block->values.resize(r * ncols);
   block->bytes = src_->consumed();
   rows_ += r;
   return true;
