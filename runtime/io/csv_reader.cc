@@ -353,6 +353,19 @@ bool CsvReader::ParseRow(std::string_view line, int line_no, std::vector<bool>& 
   const char* p = base;
   size_t field = 0;
   for (;;) {
+    // Fast path: a cell that is exactly a normal number within its range (no blanks, no
+    // sign '+'). Anything else takes the general path below, which gives every verdict.
+    if (field < ncols && !is_text[field]) {
+      double v;
+      const auto r = fast_float::from_chars(p, lend, v);
+      if (r.ec == std::errc() && (r.ptr == lend || *r.ptr == ',') && std::isnormal(v) && v >= specs_[field].min &&
+          v <= specs_[field].max) {
+        out[field++] = v;
+        if (r.ptr == lend) break;
+        p = r.ptr + 1;
+        continue;
+      }
+    }
     const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(lend - p)));
     const char* stop = comma ? comma : lend;
     const size_t start = static_cast<size_t>(p - base);
