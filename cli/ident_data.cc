@@ -30,7 +30,9 @@ static void AddSteadyCommand(CLI::App& app, int* status) {
   auto a = std::make_shared<Args>();
   cmd->add_option("raw", a->in, "raw time series (canonical columns plus t in s)")->required()->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", a->out, "steady log to write")->capture_default_str();
-  cmd->add_option("--settle", a->opt.settle_s, "settling time dropped at the start of each setpoint, s")->capture_default_str();
+  cmd->add_option("--settle", a->opt.settle_s,
+                  "settling time dropped at the start of each setpoint, s (when not given and the log has a "
+                  "'settling' column, its marked rows)")->capture_default_str();
   cmd->add_option("--window", a->opt.window_s, "average only the last this many seconds (0: all after settling)")->capture_default_str();
   cmd->add_option("--min-samples", a->opt.min_samples, "fewest samples a kept setpoint averages")->capture_default_str();
   cmd->add_option("--drift-sigma", a->opt.drift_sigma, "settledness limit, in standard errors")->capture_default_str();
