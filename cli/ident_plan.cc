@@ -40,7 +40,7 @@ static void AddPlanCommand(CLI::App& app, int* status) {
   cmd->add_option("--deflection-levels", a->opt.deflection_levels, "vertical: levels per signed deflection")
       ->capture_default_str()
       ->check(CLI::Range(1, 11));
-  cmd->add_option("--theta2-levels", a->opt.lateral_theta2_levels, "lateral: lower-deflection levels in 0..max")
+  cmd->add_option("--theta2-levels", a->opt.lateral_theta2_levels, "lateral: lower-deflection levels in -max..max (symmetric, both signs)")
       ->capture_default_str()
       ->check(CLI::Range(1, 21));
   cmd->add_option("--theta1-levels", a->opt.lateral_theta1_levels, "lateral: |theta1| levels in (0, max]")

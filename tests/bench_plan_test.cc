@@ -92,7 +92,7 @@ TEST(BenchPlan, LateralPairsAreBackToBackAndAllPairInTheSplit) {
     const auto& pt = p.points[i];
     EXPECT_EQ(pt.u[4], 0.0);
     EXPECT_EQ(pt.u[5], 0.0);
-    EXPECT_GE(pt.u[3], 0.0);
+    EXPECT_GE(pt.u[3], -45.0);
     EXPECT_LE(pt.u[3], 45.0);
     if (pt.pair >= 0) {
       rows_of_pair[pt.pair].push_back(i);
@@ -101,7 +101,7 @@ TEST(BenchPlan, LateralPairsAreBackToBackAndAllPairInTheSplit) {
       EXPECT_EQ(pt.u[2], 0.0);
     }
   }
-  EXPECT_EQ(zero_rows, 36);  // one per setting: 3 x 3 throttles x 4 theta2 levels
+  EXPECT_EQ(zero_rows, 63);  // one per setting: 3 x 3 throttles x 7 theta2 levels
   int plus_first = 0;
   for (const auto& [id, rows] : rows_of_pair) {
     ASSERT_EQ(rows.size(), 2u) << "pair " << id;
@@ -112,13 +112,13 @@ TEST(BenchPlan, LateralPairsAreBackToBackAndAllPairInTheSplit) {
     for (int k : {0, 1, 3, 4, 5}) EXPECT_EQ(a.u[k], b.u[k]);
     plus_first += a.u[2] > 0;
   }
-  // Which sign comes first is random (binomial, 118 pairs: 59 +- 5.4; allow 4 sigma).
+  // Which sign comes first is random (binomial, ~200 pairs: 100 +- 7; allow 4 sigma).
   EXPECT_NEAR(plus_first, rows_of_pair.size() / 2.0, 4 * std::sqrt(rows_of_pair.size() / 4.0));
   // Balance over the full design: every (theta2, |theta1|) combination equally often.
   std::map<std::pair<double, double>, int> combo;
   for (const auto& pt : p.points)
     if (pt.pair >= 0 && !pt.centre) ++combo[{pt.u[3], std::abs(pt.u[2])}];
-  EXPECT_EQ(combo.size(), 12u);
+  EXPECT_EQ(combo.size(), 21u);  // 7 theta2 levels x 3 |theta1| levels
   for (const auto& [k, n] : combo) EXPECT_EQ(n, 18);  // 9 throttle settings x 2 rows
   // The split pairs every reversed row of the plan.
   CsvTable t;

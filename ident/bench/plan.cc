@@ -34,19 +34,13 @@ std::vector<double> Levels(double lo, double hi, int n) {
   return v;
 }
 
-// Row of basis values at u (inputs scaled by their envelope bound; the odd variable by |.|).
+// Row of basis values at u, inputs scaled by their envelope bound, each term as the fit and the
+// runtime evaluate it (TermValue: sign(d) * P(|d|) for a component odd in d).
 Eigen::RowVectorXd BasisRow(const std::vector<Monomial>& basis, const double u[6], const double scale[6], int odd_var) {
   Eigen::RowVectorXd r(basis.size());
-  for (size_t k = 0; k < basis.size(); ++k) {
-    double v = 1;
-    const Monomial& m = basis[k];
-    for (int f = 0; f < m.num_factors; ++f) {
-      double x = u[m.var[f]] / scale[m.var[f]];
-      if (m.var[f] == odd_var) x = std::abs(x);
-      v *= std::pow(x, m.pow[f]);
-    }
-    r(static_cast<long>(k)) = v;
-  }
+  double x[kMaxVars] = {};
+  for (int i = 0; i < kNumInputs; ++i) x[i] = u[i] / scale[i];
+  for (size_t k = 0; k < basis.size(); ++k) r(static_cast<long>(k)) = TermValue(basis[k], x, odd_var);
   return r;
 }
 
@@ -153,7 +147,9 @@ struct PairUnit {
 
 bool MakeLateral(const PlanOptions& opt, std::mt19937_64& rng, Plan* plan, std::string* error) {
   const auto eta = Levels(opt.eta_min, opt.eta_max, opt.eta_levels);
-  const auto th2 = Levels(0.0, opt.deflection_max_deg, opt.lateral_theta2_levels);
+  // Lower deflections of both signs: the odd fit and the split assume F_lower(-d) = -F_lower(d),
+  // and a plan that measures +d and -d at one throttle setting lets the report check it.
+  const auto th2 = Levels(-opt.deflection_max_deg, opt.deflection_max_deg, opt.lateral_theta2_levels);
   std::vector<double> mag;
   for (int i = 1; i <= opt.lateral_theta1_levels; ++i)
     mag.push_back(Clean(opt.deflection_max_deg * i / opt.lateral_theta1_levels));

@@ -6,7 +6,8 @@
 // Vertical rig (Fz, Tz): a full factorial grid over the six inputs (levels per input, signed
 //   deflections -max..max), each point once, in random order.
 // Lateral rig (Fx): "settings" (eta1, eta2, theta2; delta = 0) from a grid with theta2 in
-//   0..max; per setting one theta1 = 0 row and, for every |theta1| level, the reversed pair
+//   -max..max (levels symmetric about 0, so every |theta2| is measured with both signs at the
+//   same throttles: the lower surface's odd symmetry is checked, not assumed); per setting one theta1 = 0 row and, for every |theta1| level, the reversed pair
 //   (+d, -d) measured back to back (random which sign first), so that the differential split
 //   (ident/split.h) pairs every row. Settings are randomised and the rows of a setting are
 //   kept together (the lower surface moves once per setting).
@@ -37,7 +38,7 @@ struct PlanOptions {
   double deflection_max_deg = 45.0;
   int eta_levels = 3;         // grid levels per throttle
   int deflection_levels = 3;  // vertical: per signed deflection (odd: includes 0)
-  int lateral_theta2_levels = 4;   // lateral: lower deflection levels in 0..max
+  int lateral_theta2_levels = 7;   // lateral: lower deflection levels in -max..max (both signs)
   int lateral_theta1_levels = 3;   // lateral: |theta1| levels in (0, max]
   int centre_every = 25;      // setpoints between centre points (0: none)
   DesignKind design = DesignKind::kFull;

@@ -2,11 +2,14 @@
 
 #include <cmath>
 
+#include "runtime/model/polynomial.h"
+
 namespace flt::diagnose {
 
+// The odd rule is the runtime's (runtime/model/polynomial.h: FactorValue, OddSign).
 double EvalFactors(const Problem& p, const std::vector<Factor>& f, int r) {
   double v = 1.0;
-  for (const auto& k : f) v *= std::pow(p.odd == k.var ? std::abs(p.x(r, k.var)) : p.x(r, k.var), k.pow);
+  for (const auto& k : f) v *= FactorValue(p.x(r, k.var), k.pow, p.odd == k.var);
   return v;
 }
 
@@ -14,7 +17,7 @@ Eigen::VectorXd TermColumn(const Problem& p, const std::vector<Factor>& f) {
   const int n = static_cast<int>(p.x.rows());
   Eigen::VectorXd c(n);
   for (int r = 0; r < n; ++r) {
-    const double s = p.odd >= 0 && p.x(r, p.odd) < 0 ? -1.0 : 1.0;
+    const double s = p.odd >= 0 ? OddSign(p.x(r, p.odd)) : 1.0;
     c[r] = s * EvalFactors(p, f, r);
   }
   return c;

@@ -41,13 +41,14 @@ std::vector<Monomial> SecondOrderBasis(const std::vector<int>& inputs, int max_d
 
 namespace {
 
-double Column(const Monomial& m, const Eigen::MatrixXd& x, const std::vector<double>& scale, int r) {
-  double v = 1.0;
-  for (int i = 0; i < m.num_factors; ++i) {
-    const double xi = x(r, m.var[i]) / scale[m.var[i]];
-    for (int e = 0; e < m.pow[i]; ++e) v *= xi;
-  }
-  return v;
+// Design-matrix entry: the term as the runtime evaluates it (TermValue: sign(d) * P(|d|) for a
+// component odd in d), on inputs divided by their positive scales (which commutes with |.|
+// and sign, so unscaling the coefficients by ScaleOf gives the physical-unit model).
+double Column(const Monomial& m, const Eigen::MatrixXd& x, const std::vector<double>& scale, int odd_var, int r) {
+  double xs[kMaxVars] = {};
+  for (int i = 0; i < m.num_factors; ++i) xs[m.var[i]] = x(r, m.var[i]) / scale[m.var[i]];
+  if (odd_var >= 0) xs[odd_var] = x(r, odd_var) / scale[odd_var];
+  return TermValue(m, xs, odd_var);
 }
 
 double ScaleOf(const Monomial& m, const std::vector<double>& scale) {
@@ -94,7 +95,7 @@ bool FitComponent(const ComponentData& data, const std::vector<std::string>& var
 
   Eigen::MatrixXd X(n, basis.size());
   for (size_t k = 0; k < basis.size(); ++k)
-    for (int r = 0; r < n; ++r) X(r, k) = Column(basis[k], data.x, scale, r);
+    for (int r = 0; r < n; ++r) X(r, k) = Column(basis[k], data.x, scale, data.odd_var, r);
   Eigen::VectorXd y = data.y;
 
   // X = Q R: the columns of R have the inner products of the columns of X, so independence
@@ -183,6 +184,7 @@ bool FitComponent(const ComponentData& data, const std::vector<std::string>& var
   // Plain (unweighted) residuals for the quality figures users compare.
   Eigen::VectorXd res = y;
   for (size_t k = 0; k < active.size(); ++k) res -= X.col(active[k]) * final_fit.coef[k];
+  out->residuals = res;
   const double rss = res.squaredNorm();
   const double ybar = y.mean();
   const double tss_plain = (y.array() - ybar).square().sum();

@@ -52,6 +52,7 @@ struct ComponentFit {
   double r2_full = 0;             // before pruning
   std::vector<std::string> excluded;  // inputs or terms left out, with the reason
   int downweighted = 0;           // robust: rows whose Huber weight is below 1
+  Eigen::VectorXd residuals;      // y - prediction of the final fit, per row of the data
 };
 
 bool FitComponent(const ComponentData& data, const std::vector<std::string>& var_names, const FitSettings& settings,

@@ -30,12 +30,20 @@ bool FitOne(const ComponentData& d, const LinearShape& shape, nlohmann::json* ou
     *error = std::string(shape.name) + ": " + std::to_string(n) + " rows, too few for 3 linear coefficients";
     return false;
   }
+  // The terms as the runtime evaluates them: a surface force is odd in its deflection (TermValue;
+  // each term is linear in it, so sign(d) * |d| = d and the odd form is the plain one).
+  Monomial mono[3];
+  for (int k = 0; k < 3; ++k) {
+    if (etas[k] >= 0) mono[k] = MakeMonomial({{etas[k], 1}});
+    if (shape.deflection >= 0) mono[k] = etas[k] >= 0 ? MakeMonomial({{etas[k], 1}, {shape.deflection, 1}})
+                                                      : MakeMonomial({{shape.deflection, 1}});
+  }
   Eigen::MatrixXd X(n, 3);
-  for (int r = 0; r < n; ++r)
-    for (int k = 0; k < 3; ++k) {
-      const double e = etas[k] < 0 ? 1.0 : d.x(r, etas[k]);
-      X(r, k) = e * (shape.deflection >= 0 ? d.x(r, shape.deflection) : 1.0);
-    }
+  double x[kMaxVars] = {};
+  for (int r = 0; r < n; ++r) {
+    for (int v = 0; v < kNumInputs && v < d.x.cols(); ++v) x[v] = d.x(r, v);
+    for (int k = 0; k < 3; ++k) X(r, k) = TermValue(mono[k], x, shape.deflection);
+  }
   Eigen::Vector3d scale;
   for (int k = 0; k < 3; ++k) {
     scale[k] = X.col(k).cwiseAbs().maxCoeff();

@@ -5,8 +5,9 @@
 // Variables are indexed: the six actuator inputs first (kInputNames), then any auxiliary
 // channels a model uses. A polynomial may be declared odd in one variable v: it is then
 // evaluated as sign(x_v) * P(x with |x_v|), which is how a surface force model honours
-// F(-d) = -F(d) while being fitted on d >= 0 (every term must then contain v, so P(0) = 0 and
-// the result is continuous with a continuous gradient).
+// F(-d) = -F(d) (every term must then contain v, so P(0) = 0 and the result is continuous with
+// a continuous gradient). TermValue below is that rule for one term; the fit builds its design
+// matrix from it, so data of both signs of d are fitted as the runtime evaluates them.
 //
 // Evaluation is templated on the scalar type so that tests can differentiate it with
 // ceres::Jet; the analytic gradient is computed in the same pass as the value.
@@ -47,6 +48,33 @@ bool ParseMonomial(std::string_view text, const std::function<int(std::string_vi
 std::string FormatMonomial(const Monomial& m, const std::vector<std::string>& names);
 Monomial MakeMonomial(std::initializer_list<std::pair<int, int>> var_pow);
 
+// The one definition of a term's value in a component odd in variable `odd_var` (-1: none):
+//   sign(x_odd) * prod_i y_i^p_i,  y_i = |x_i| for the odd variable, x_i otherwise,
+// so an even power of the odd variable (theta2^2) is the odd function sign(theta2)*theta2^2.
+// The fit's design matrix, its CV and pruning, the linear baseline, the report, diagnose and
+// Polynomial::Eval all evaluate terms through these; sign(0) is +1 (every term of an odd
+// component contains the odd variable, so the value at 0 is 0 either way).
+template <class T>
+T OddSign(T x_odd) {
+  return x_odd < T(0) ? T(-1) : T(1);
+}
+// One factor x^pow of a term; `is_odd_var`: x is the odd variable and enters as |x|.
+template <class T>
+T FactorValue(T x, int pow, bool is_odd_var) {
+  using std::abs;
+  const T b = is_odd_var ? T(abs(x)) : x;
+  T v = T(1);
+  for (int e = 0; e < pow; ++e) v = v * b;
+  return v;
+}
+// Value of monomial m (coefficient 1) at x[0..kMaxVars) in a component odd in odd_var.
+template <class T>
+T TermValue(const Monomial& m, const T* x, int odd_var) {
+  T v = T(1);
+  for (int i = 0; i < m.num_factors; ++i) v = v * FactorValue(x[m.var[i]], m.pow[i], m.var[i] == odd_var);
+  return odd_var >= 0 ? OddSign(x[odd_var]) * v : v;
+}
+
 struct Polynomial {
   std::array<Monomial, kMaxTerms> monomial{};
   std::array<double, kMaxTerms> coef{};
@@ -72,9 +100,10 @@ struct Polynomial {
     using std::abs;
     std::array<T, kMaxVars> x;
     for (int i = 0; i < kMaxVars; ++i) x[i] = x_in[i];
+    // The value is TermValue's (sign(x_odd) * P(|x_odd|)), computed with the gradient in one pass.
     T sign = T(1);
     if (odd_var >= 0) {
-      if (x[odd_var] < T(0)) sign = T(-1);
+      sign = OddSign(x[odd_var]);
       x[odd_var] = abs(x[odd_var]);
     }
     if constexpr (kGrad)
