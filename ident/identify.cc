@@ -136,6 +136,14 @@ bool Identify(const CsvTable& log, const std::string& data_sha256, const Identif
                              std::to_string(sp.n_checks) +
                              " estimates (if the upper force is odd in theta1 this is sensor noise only; a larger spread"
                              " means the split assigns an even part of the upper force to the lower surface)");
+      if (!sp.symmetry.empty())
+        out->notes.push_back("lower symmetry check: F_lower(-theta2) + F_lower(theta2) is " + Fmt(sp.sym_rms) +
+                             " N rms (max " + Fmt(sp.sym_max) + " N) over " + std::to_string(sp.symmetry.size()) +
+                             " lower settings measured with both signs (0 for the odd force the fit assumes; the "
+                             "spread of the estimates alone gives " + Fmt(sp.sym_noise) + " N rms)");
+      else
+        out->notes.push_back("no lower setting is measured with both signs of theta2: the odd symmetry of Fx_lower is "
+                             "assumed, not checked (float-ident plan --rig lateral measures both)");
       for (size_t i = 0; i < sp.unpaired_rows.size() && i < 10; ++i)
         out->notes.push_back("unpaired lateral row at line " + std::to_string(log.line_of_row[sp.unpaired_rows[i]]));
       out->split = sp;

@@ -96,6 +96,36 @@ bool SplitLateral(const CsvTable& log, const std::string& column, double tol, Sp
   }
   out->n_checks = m;
   out->odd_rms = m ? std::sqrt(ss / m) : 0;
+
+  // Lower symmetry: settings at +theta2 and -theta2 with the same throttles.
+  double sym_ss = 0, inv_n = 0;
+  for (const auto& [k, v] : lower_by_setting) {
+    const auto& [e1, e2, t2] = k;
+    if (t2 <= 0) continue;
+    auto mirror = lower_by_setting.find({e1, e2, -t2});
+    if (mirror == lower_by_setting.end()) continue;
+    auto mean = [](const std::vector<double>& x) {
+      double s = 0;
+      for (double y : x) s += y;
+      return s / double(x.size());
+    };
+    LowerSymmetry c;
+    c.eta1 = double(e1) * tol;
+    c.eta2 = double(e2) * tol;
+    c.theta2 = double(t2) * tol;
+    c.lower_plus = mean(v);
+    c.lower_minus = mean(mirror->second);
+    c.n_plus = static_cast<int>(v.size());
+    c.n_minus = static_cast<int>(mirror->second.size());
+    sym_ss += c.deviation() * c.deviation();
+    inv_n += 1.0 / c.n_plus + 1.0 / c.n_minus;
+    out->sym_max = std::max(out->sym_max, std::abs(c.deviation()));
+    out->symmetry.push_back(c);
+  }
+  if (!out->symmetry.empty()) {
+    out->sym_rms = std::sqrt(sym_ss / double(out->symmetry.size()));
+    out->sym_noise = out->odd_rms * std::sqrt(inv_n / double(out->symmetry.size()));
+  }
   return true;
 }
 

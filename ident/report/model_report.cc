@@ -185,6 +185,54 @@ void AddSummary(const ModelFile& model, const SampleSet& set, const ModelReportO
   for (const auto& n : set.notes) page->Paragraph(n);
 }
 
+// The odd symmetry the lower-force fit assumes, checked where the log measures one lower
+// setting with both signs of theta2 (ident/split.h, LowerSymmetry).
+void AddSymmetry(const ModelFile& model, const SampleSet& set, HtmlPage* page) {
+  if (!set.split || !model.components.count("Fx_lower")) return;
+  page->Section("Lower-surface symmetry", "symmetry");
+  const ComponentInfo& c = model.components.at("Fx_lower");
+  if (set.lower_symmetry.empty()) {
+    page->Note(
+        "No lower setting of this log is measured with both signs of theta2, so the odd symmetry "
+        "F_lower(-theta2) = -F_lower(theta2) that the fit assumes (Fx_lower is evaluated as sign(theta2) · "
+        "P(|theta2|)) is not checked. `float-ident plan --rig lateral` measures every |theta2| with both signs.");
+    return;
+  }
+  // Each mean is of estimates whose spread the split measures (the oddness check); without
+  // repeated settings, the fit's RMSE (which also holds the model's own error) stands in.
+  const double sd = set.estimate_sd > 0 ? set.estimate_sd : c.rmse;
+  std::vector<std::vector<std::string>> rows;
+  double z_ss = 0;
+  for (const auto& k : set.lower_symmetry) {
+    const double exp_sd = sd * std::sqrt(1.0 / k.n_plus + 1.0 / k.n_minus);
+    const double z = k.deviation() / exp_sd;
+    z_ss += z * z;
+    rows.push_back({Fixed(k.eta1, 3), Fixed(k.eta2, 3), Num(k.theta2, 4), Num(k.lower_plus, 4), Num(k.lower_minus, 4),
+                    std::to_string(k.n_plus) + "/" + std::to_string(k.n_minus), Num(k.deviation(), 3), Num(exp_sd, 3),
+                    Fixed(z, 2)});
+  }
+  const double n = double(set.lower_symmetry.size());
+  const double z_rms = std::sqrt(z_ss / n);
+  page->Paragraph(
+      "Lower settings measured at +theta2 and at -theta2 with the same throttles: the mean lower-force estimate "
+      "F_lower(theta2) of each, and the deviation F_lower(-theta2) + F_lower(theta2), which is 0 for an odd force. "
+      "The noise alone gives a deviation of about sd · sqrt(1/n+ + 1/n-), sd = " + Num(sd, 3) + " " + c.unit +
+      " the spread of one estimate about its setting's mean. Over " + std::to_string(set.lower_symmetry.size()) + " settings: rms deviation " +
+      Num(set.sym_rms, 3) + " " + c.unit + ", max " + Num(set.sym_max, 3) + " " + c.unit + ", rms of deviation/noise " +
+      Fixed(z_rms, 2) + ".");
+  // Under the hypothesis of symmetry, sum z^2 ~ chi^2(n): rms z above 1 + 3 sqrt(2/n)/2 is a 3-sigma excess.
+  if (z_rms > 1.0 + 1.5 * std::sqrt(2.0 / n))
+    page->Note("The deviations exceed the noise: the lower force is not odd in theta2 here (camber, a zero offset of "
+               "the servo, or an asymmetric wake). An odd fit then misrepresents it; fit the sides separately or "
+               "find the offset.");
+  else
+    page->Paragraph("The deviations are within the noise: the odd symmetry holds at this noise level.");
+  page->Table({"eta1", "eta2", "|theta2| [deg]", "F_lower(+theta2) [" + c.unit + "]",
+               "F_lower(-theta2) [" + c.unit + "]", "n+/n-", "deviation [" + c.unit + "]",
+               "noise sd [" + c.unit + "]", "deviation / sd"},
+              rows, {0, 1, 2, 3, 4, 5, 6, 7, 8});
+}
+
 void AddTerms(const ModelFile& model, HtmlPage* page) {
   page->Section("Kept and pruned terms", "terms");
   page->Paragraph(
@@ -409,6 +457,7 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
                 "checked against " + (opt.data_path.empty() ? log.source : opt.data_path) + " (" +
                     std::to_string(log.rows()) + " rows) · generated " + UtcNow() + " by float-ident " FLOAT_VERSION);
   AddSummary(model, set, opt, &page);
+  AddSymmetry(model, set, &page);
 
   page.Section("Measured against predicted", "scatter");
   page.Paragraph(

@@ -120,6 +120,7 @@ bool ComputeSamples(const ModelFile& model, const CsvTable& log, SampleSet* out,
       return false;
     }
     ComponentSamples s = start(name, c.unit, "rows with " + name + " measured");
+    s.odd_in = c.odd_in;
     for (size_t r = 0; r < log.rows(); ++r) {
       const double y = log.cols[col][r];
       if (std::isnan(y)) continue;
@@ -149,6 +150,11 @@ bool ComputeSamples(const ModelFile& model, const CsvTable& log, SampleSet* out,
     } else if (sp.pairs.empty()) {
       out->notes.push_back("Fx_upper/Fx_lower: no reversed theta1 pairs among the Fx rows; not checked");
     } else {
+      out->split = true;
+      out->lower_symmetry = sp.symmetry;
+      out->sym_rms = sp.sym_rms;
+      out->sym_max = sp.sym_max;
+      out->estimate_sd = sp.odd_rms;
       out->notes.push_back("lateral split: " + std::to_string(sp.pairs.size()) + " reversed theta1 pairs, " +
                            std::to_string(sp.unpaired_rows.size()) + " unpaired rows, " +
                            std::to_string(sp.zero_rows.size()) + " rows at theta1 = 0");
@@ -167,6 +173,7 @@ bool ComputeSamples(const ModelFile& model, const CsvTable& log, SampleSet* out,
         ComponentSamples s = start(name, c.unit,
                                    std::string("differential split of reversed theta1 pairs: ") +
                                        (upper ? "(F+ - F-)/2" : "(F+ + F-)/2") + ", theta1 = |d|");
+        s.odd_in = c.odd_in;
         for (const auto& p : sp.pairs) {
           reader.Fill(log, size_t(p.row_plus), x);
           x[kEta1] = p.eta1;
@@ -230,9 +237,13 @@ bool MonomialColumn(const std::string& monomial, const ComponentSamples& s, std:
   };
   Monomial m;
   if (!ParseMonomial(monomial, index_of, &m, error)) return false;
+  const int odd = s.odd_in.empty() ? -1 : index_of(s.odd_in);
   values->assign(s.n(), 1.0);
-  for (size_t r = 0; r < s.n(); ++r)
-    for (int f = 0; f < m.num_factors; ++f) (*values)[r] *= std::pow(s.vars[m.var[f]][r], m.pow[f]);
+  std::vector<double> x(s.var_names.size());  // TermValue reads only the term's variables
+  for (size_t r = 0; r < s.n(); ++r) {
+    for (size_t v = 0; v < x.size(); ++v) x[v] = s.vars[v][r];
+    (*values)[r] = TermValue(m, x.data(), odd);
+  }
   return true;
 }
 

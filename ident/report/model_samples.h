@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "ident/split.h"
 #include "runtime/io/csv_table.h"
 #include "runtime/model/model_file.h"
 
@@ -23,6 +24,7 @@ struct ComponentSamples {
   std::string source;  // where the samples come from, in words
   std::vector<double> measured, predicted;
   std::vector<double> order;              // log row index (split pairs: the + row)
+  std::string odd_in;                     // the model component is odd in this variable ("" none)
   std::vector<std::string> var_names;     // inputs present, then auxiliary channels
   std::vector<std::vector<double>> vars;  // [variable][sample]
 
@@ -37,12 +39,17 @@ struct ComponentSamples {
 struct SampleSet {
   std::vector<ComponentSamples> components;
   std::vector<std::string> notes;  // components the log cannot check, split statistics, ...
+  bool split = false;              // the log's Fx rows were split into upper and lower
+  std::vector<LowerSymmetry> lower_symmetry;  // F_lower(-theta2) vs -F_lower(theta2) (ident/split.h)
+  double sym_rms = 0, sym_max = 0;
+  double estimate_sd = 0;  // spread of one lower-force estimate of a setting (SplitResult::odd_rms)
 };
 
 bool ComputeSamples(const ModelFile& model, const CsvTable& log, SampleSet* out, std::string* error);
 
-// Evaluates a monomial text ("eta1*theta1^2") for sample i of `s`; variables by s.var_names.
-// Returns false when it names an unknown variable or cannot be parsed.
+// Evaluates a monomial text ("eta1*theta1^2") for the samples of `s`; variables by
+// s.var_names, and as the runtime evaluates a term of a component odd in s.odd_in (TermValue:
+// sign(d) * P(|d|)). Returns false when it names an unknown variable or cannot be parsed.
 bool MonomialColumn(const std::string& monomial, const ComponentSamples& s, std::vector<double>* values,
                     std::string* error);
 

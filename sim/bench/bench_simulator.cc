@@ -28,10 +28,18 @@ std::vector<Setpoint> MakePlan(const BenchOptions& opt, std::mt19937_64& rng) {
            Quantize(defl(rng), 0.1),  Quantize(defl(rng), 0.1),  Quantize(defl(rng), 0.1)};
     plan.push_back(s);
   }
+  // Lower deflections of both signs: every second setting mirrors the one before it (same
+  // throttles, -theta2), so the split and the report can check F_lower(-d) = -F_lower(d).
   std::uniform_real_distribution<double> lower(0.0, opt.deflection_max_deg);
+  double e1 = 0, e2 = 0, th2 = 0;
   for (int k = 0; k < opt.lateral_settings; ++k) {
-    const double e1 = Quantize(eta(rng), 0.001), e2 = Quantize(eta(rng), 0.001);
-    const double th2 = Quantize(lower(rng), 0.1);
+    if (k % 2 == 0) {
+      e1 = Quantize(eta(rng), 0.001);
+      e2 = Quantize(eta(rng), 0.001);
+      th2 = Quantize(lower(rng), 0.1);
+    } else {
+      th2 = -th2;
+    }
     Setpoint z;
     z.lateral = true;
     z.u = {e1, e2, 0.0, th2, 0.0, 0.0};
