@@ -25,12 +25,22 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
       "     Causes that fit about equally well are reported as ambiguous, with the experiment that\n"
       "     would separate them.\n"
       "Any numeric column of the log other than the inputs and the measured forces is a candidate.\n"
+      "Channel roles (DESIGN.md): a condition (supply voltage, temperature, time) can be a cause and a model\n"
+      "input; a response (current, power, rotor speed, efficiency) never is: when one explains the residual\n"
+      "it is reported as the mechanism of a condition's finding. Roles come from the log's header comment\n"
+      "'# roles: vbat=condition, current_a=response' (float-ident import writes it) and --role; an\n"
+      "undeclared channel is a condition unless the commands and the measured response predict it far\n"
+      "better than time order (the test and its outcome per channel are in the JSON's components.*.roles).\n"
+      "A supply that scales the throttle (eta -> eta*vbat/v_ref in the model's own polynomial) is tested\n"
+      "next to an offset and a gain; every form's held-out RMSE is reported. In flight the runtime reads\n"
+      "only vbat, h_upper, h_lower: '# runtime: voltage_v=vbat' or --runtime-name says a column is one.\n"
       "Outputs: --json (findings, DESIGN.md contract) and -o (the extended model: a normal model file\n"
       "whose terms may use auxiliary variables; the runtime then needs their values). Both are\n"
       "written atomically, and nothing is written when the pair does not match.\n"
       "Example:  float-ident diagnose model.json bench.csv --json findings.json -o model.extended.json");
   struct Args {
     std::string model, log, json_out, model_out;
+    std::vector<std::string> roles, runtime_names;
     diagnose::BenchOptions opt;
   };
   auto a = std::make_shared<Args>();
@@ -44,6 +54,9 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
   cmd->add_option("--max-findings", a->opt.engine.max_findings, "per component")->capture_default_str()->check(CLI::Range(0, 10));
   cmd->add_option("--time-column", a->opt.time_column, "time channel (s) for drift hypotheses")->capture_default_str();
   cmd->add_option("--component", a->opt.only, "diagnose only these components");
+  cmd->add_option("--role", a->roles, "NAME=condition|response: a channel's role (repeatable; overrides the log)");
+  cmd->add_option("--runtime-name", a->runtime_names, "COL=NAME: the column is the runtime channel NAME, e.g. voltage_v=vbat");
+  cmd->add_flag("!--no-composed-fx", a->opt.composed_fx, "do not diagnose the raw Fx rows against Fx_upper + Fx_lower");
   cmd->callback([a, status]() {
     std::string err, text;
     ModelFile model;
@@ -60,6 +73,24 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
       *status = Fail("diagnose", err);
       return;
     }
+    // The log's roles (errors with file:line:column), then the command line's over them.
+    diagnose::ChannelRoles from_log;
+    if (!diagnose::ParseRoleComments(text, a->log, &from_log, &err)) {
+      *status = Fail("diagnose", err);
+      return;
+    }
+    for (const auto& r : a->roles)
+      if (!diagnose::ParseRoleOption(r, &a->opt.roles, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+    for (const auto& r : a->runtime_names)
+      if (!diagnose::ParseRuntimeNameOption(r, &a->opt.roles, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+    diagnose::MergeRoles(a->opt.roles, &from_log);
+    a->opt.roles = from_log;
     diagnose::BenchDiagnosis d;
     if (!diagnose::DiagnoseBench(model, log, a->opt, &d, &err)) {
       *status = Fail("diagnose", err);

@@ -30,7 +30,20 @@ std::string WordsFor(const std::string& n) {
   if (n == "vbat") return "the battery voltage vbat";
   if (n == "temp") return "the temperature temp";
   if (n == "t") return "time t";
+  // Columns the thrust-stand importer writes (ident/import/stand_import.h).
+  if (n == "voltage_v") return "the supply voltage voltage_v";
+  if (n == "current_a") return "the current current_a";
+  if (n == "motor_electrical_speed_rpm") return "the motor speed motor_electrical_speed_rpm";
+  if (n == "electrical_power_w") return "the electrical power electrical_power_w";
+  if (n == "overall_efficiency_gf_w") return "the efficiency overall_efficiency_gf_w";
   return n;
+}
+
+bool EffectiveRoles(const CsvTable& log, const BenchOptions& opt, ChannelRoles* roles, std::string* error) {
+  *roles = ChannelRoles{};
+  if (!ParseRoleCommentList(log.comments, log.source, roles, error)) return false;
+  MergeRoles(opt.roles, roles);
+  return true;
 }
 
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -40,6 +53,34 @@ std::string UtcNow() {
   char b[32];
   std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
   return b;
+}
+
+}  // namespace
+
+std::string RuntimeNameOf(const ChannelRoles& roles, const std::string& column) {
+  const auto it = roles.runtime_name.find(column);
+  const std::string name = it == roles.runtime_name.end() ? column : it->second;
+  return RuntimeReadable(name) ? name : "";
+}
+
+namespace {
+
+// What the runtime would need to evaluate a finding in flight: "" when it can, else why not.
+std::string FlightGap(const Diagnosis& c, const Finding& f, const ChannelRoles& roles) {
+  const Problem& p = c.problem;
+  std::string missing;
+  for (const auto& v : f.variables) {
+    const int i = p.index_of_name(v);
+    if (i < 0 || std::find(p.inputs.begin(), p.inputs.end(), i) != p.inputs.end()) continue;
+    (void)c;
+    if (RuntimeNameOf(roles, v).empty()) missing += (missing.empty() ? "" : ", ") + v;
+  }
+  if (missing.empty()) return "";
+  std::string readable;
+  for (const auto& r : RuntimeReadableChannels()) readable += (readable.empty() ? "" : ", ") + r;
+  return "the runtime cannot read " + missing + " (it reads " + readable +
+         "): no extension usable in flight can be offered for this finding; if the column is one of those channels, say "
+         "so with '# runtime: " + missing.substr(0, missing.find(',')) + "=vbat' in the log or --runtime-name";
 }
 
 }  // namespace
@@ -96,10 +137,23 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
   if (!CheckModelMatchesLog(model, log, error)) return false;
   const std::vector<std::string> aux = AuxiliaryNames(log);
   const std::vector<std::string> model_vars = model.variable_names();
+  ChannelRoles roles;
+  if (!EffectiveRoles(log, opt, &roles, error)) return false;
+  for (const auto& [k, r] : roles.role)
+    if (std::find(aux.begin(), aux.end(), k) == aux.end())
+      notes->push_back("role declared for '" + k + "', which is not an auxiliary channel of the log: ignored");
   SplitResult split;
   bool split_done = false;
-  for (const auto& [name, comp] : model.components) {
+  // Targets: the model's components, then the composed Fx on the raw rows.
+  std::vector<std::string> targets;
+  for (const auto& [name, comp] : model.components) targets.push_back(name);
+  const bool composed_fx = opt.composed_fx && model.components.count("Fx_upper") && model.components.count("Fx_lower") &&
+                           !model.components.count("Fx") && log.has("Fx");
+  if (composed_fx) targets.push_back("Fx");
+  for (const auto& name : targets) {
     if (!opt.only.empty() && std::find(opt.only.begin(), opt.only.end(), name) == opt.only.end()) continue;
+    const bool composed = composed_fx && name == "Fx";
+    const ComponentInfo& comp = model.components.at(composed ? "Fx_upper" : name);
     const bool via_split = name == "Fx_upper" || name == "Fx_lower";
     if (!via_split && !log.has(name)) {
       notes->push_back(name + ": not measured in this log; not diagnosed");
@@ -188,22 +242,54 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
       q.y[r] = y[r];
     }
     // The component's inputs (its basis variables), other columns are channels.
-    std::vector<std::string> comp_inputs = comp.inputs;
-    if (comp_inputs.empty())
-      for (const auto& t : comp.terms)
-        for (int i = 0; i < t.monomial.num_factors; ++i)
-          if (t.monomial.var[i] < kNumInputs) comp_inputs.push_back(model_vars[t.monomial.var[i]]);
+    std::vector<const ComponentInfo*> parts = {&comp};
+    if (composed) parts.push_back(&model.components.at("Fx_lower"));
+    std::vector<std::string> comp_inputs;
+    for (const ComponentInfo* part : parts) {
+      std::vector<std::string> ins = part->inputs;
+      if (ins.empty())
+        for (const auto& t : part->terms)
+          for (int i = 0; i < t.monomial.num_factors; ++i)
+            if (t.monomial.var[i] < kNumInputs) ins.push_back(model_vars[t.monomial.var[i]]);
+      comp_inputs.insert(comp_inputs.end(), ins.begin(), ins.end());
+    }
     for (size_t c = 0; c < q.names.size(); ++c) {
       const bool is_input = static_cast<int>(c) < n_inputs && static_cast<int>(keep[c]) < n_inputs;
       if (is_input) {
         if (std::find(comp_inputs.begin(), comp_inputs.end(), q.names[c]) != comp_inputs.end()) q.inputs.push_back(static_cast<int>(c));
+      } else if (roles.of(q.names[c]) == Role::kResponse && q.names[c] != opt.time_column) {
+        q.responses.push_back(static_cast<int>(c));
       } else {
         q.channels.push_back(static_cast<int>(c));
+        if (roles.of(q.names[c]) == Role::kUndeclared && q.names[c] != opt.time_column) q.undeclared.push_back(static_cast<int>(c));
       }
     }
+    for (const auto& sname : opt.scalable) {
+      const int c = q.index_of_name(sname);
+      if (c >= 0 && std::find(q.inputs.begin(), q.inputs.end(), c) != q.inputs.end()) q.scalable.push_back(c);
+    }
     q.time = q.index_of_name(opt.time_column);
-    if (!comp.odd_in.empty()) q.odd = q.index_of_name(comp.odd_in);
-    for (const auto& t : comp.terms) {
+    if (composed) {
+      // sign(d) and |d| of each odd deflection as columns, so that both parts' odd terms are
+      // ordinary products: sign(d) * P(|d|) = sgn_d * P(abs_d). No input of their own.
+      q.input_shape = false;
+      for (const ComponentInfo* part : parts) {
+        if (part->odd_in.empty()) continue;
+        const int d = q.index_of_name(part->odd_in);
+        if (d < 0) continue;
+        Eigen::MatrixXd x(q.x.rows(), q.x.cols() + 2);
+        x << q.x, q.x.col(d).unaryExpr([](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); }), q.x.col(d).cwiseAbs();
+        q.x = x;
+        for (const char* pre : {"sgn_", "abs_"}) {
+          q.names.push_back(pre + part->odd_in);
+          q.units.push_back(pre[0] == 's' ? "1" : UnitOf(part->odd_in));
+          q.words.push_back(std::string(pre[0] == 's' ? "the sign of " : "the magnitude of ") + part->odd_in);
+        }
+      }
+    }
+    if (!comp.odd_in.empty() && !composed) q.odd = q.index_of_name(comp.odd_in);
+    for (const ComponentInfo* part : parts)
+    for (const auto& t : part->terms) {
       Term term;
       term.coef = t.coef;
       for (int i = 0; i < t.monomial.num_factors; ++i) {
@@ -212,12 +298,17 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
           *error = log.source + ": " + name + ": the model's variable '" + model_vars[t.monomial.var[i]] + "' is not in the log";
           return false;
         }
-        term.factors.push_back({c, t.monomial.pow[i]});
+        const std::string& vn = model_vars[t.monomial.var[i]];
+        if (composed && vn == part->odd_in) term.factors.push_back({q.index_of_name("abs_" + vn), t.monomial.pow[i]});
+        else term.factors.push_back({c, t.monomial.pow[i]});
       }
+      if (composed && !part->odd_in.empty() && q.index_of_name("sgn_" + part->odd_in) >= 0)
+        term.factors.push_back({q.index_of_name("sgn_" + part->odd_in), 1});
       std::sort(term.factors.begin(), term.factors.end(), [](const Factor& a, const Factor& b) { return a.var < b.var; });
       q.model.push_back(term);
     }
     auto index_of = [&](std::string_view nm) { return model.index_of(nm); };
+    if (!composed)
     for (const auto& text : comp.pruned) {
       Monomial mono;
       std::string why;
@@ -256,6 +347,7 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
   *out = BenchDiagnosis{};
   std::vector<Problem> problems;
   if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
+  if (!EffectiveRoles(log, opt, &out->roles, error)) return false;
   // alpha bounds the chance of any false finding in the whole log: Bonferroni over components.
   Options eo = opt.engine;
   if (opt.engine.bonferroni) eo.alpha = opt.engine.alpha / problems.size();
@@ -313,6 +405,29 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
       }
       fj["heldout"] = {{"rmse_before", f.rmse_before}, {"rmse_after", f.rmse_after}, {"r2_before", f.r2_before},
                        {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", "contiguous in row (time) order"}};
+      fj["coefs"] = f.coefs;
+      if (!f.mechanism.empty())
+        fj["mechanism"] = {{"text", f.mechanism}, {"variables", f.mechanism_variables}, {"p_value", f.mechanism_p},
+                           {"partial_correlation", f.mechanism_partial_r}};
+      json forms = json::array();
+      for (const auto& fs : f.forms)
+        forms.push_back({{"hypothesis", fs.id}, {"family", FamilyName(fs.family)}, {"form", fs.form},
+                         {"p_value", fs.p_value}, {"heldout_rmse", fs.heldout_rmse}});
+      if (!forms.empty()) {
+        fj["forms"] = forms;
+        fj["form_winner"] = f.forms[0].id;
+        if (f.forms.size() > 1) fj["form_margin"] = f.forms[1].heldout_rmse / std::max(f.forms[0].heldout_rmse, 1e-300);
+      }
+      const std::string gap = FlightGap(c, f, d.roles);
+      fj["flight_usable"] = gap.empty() && c.component != "Fx";
+      json rt = json::object();
+      for (const auto& v : f.variables)
+        if (!RuntimeNameOf(d.roles, v).empty() && RuntimeNameOf(d.roles, v) != v) rt[v] = RuntimeNameOf(d.roles, v);
+      if (!rt.empty()) fj["runtime_names"] = rt;
+      if (!gap.empty()) fj["flight_note"] = gap;
+      else if (c.component == "Fx")
+        fj["flight_note"] = "found on the raw Fx rows against Fx_upper + Fx_lower; the model file has no Fx component, "
+                            "so the extension is not written: fix the rig or the plan (see the experiment)";
       findings.push_back(fj);
     }
     const auto& r = c.residuals;
@@ -332,10 +447,26 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
                           {"heldout_rmse_extended", c.heldout_rmse_extended},
                           {"findings", c.findings.size()},
                           {"notes", notes}};
+    json rc = json::array();
+    for (const auto& k : c.role_checks)
+      rc.push_back({{"name", k.name}, {"declared", k.declared}, {"role", k.role}, {"r2_drive", Num(k.r2_drive)},
+                    {"r2_time", Num(k.r2_time)}, {"verdict", k.verdict}});
+    comps[c.component]["roles"] = rc;
+    comps[c.component]["mediators"] = c.mediators;
   }
   doc["findings"] = findings;
   doc["components"] = comps;
   doc["notes"] = d.notes;
+  {
+    json roles = json::object(), rt = json::object();
+    for (const auto& [k, r] : d.roles.role) roles[k] = RoleName(r);
+    for (const auto& [k, v] : d.roles.runtime_name) rt[k] = v;
+    doc["roles"] = {{"declared", roles}, {"runtime_names", rt},
+                    {"test", "undeclared channel c is a response when [1, inputs up to degree 2, the measured response] "
+                             "predicts it with interleaved 5-fold R^2 >= " + Fmt(opt.engine.role_r2) +
+                             " and leaves at most " + Fmt(opt.engine.role_ratio) +
+                             " of the variance a cubic in time order leaves; else a condition"}};
+  }
   doc["settings"] = {{"alpha", opt.engine.alpha}, {"folds", opt.engine.folds}, {"min_effect", opt.engine.min_effect},
                      {"min_heldout_gain", opt.engine.min_heldout_gain}, {"max_findings", opt.engine.max_findings},
                      {"control_degree", opt.engine.control_degree}, {"input_degree", opt.engine.dictionary.input_degree},
@@ -358,6 +489,12 @@ std::string FormatDiagnosis(const BenchDiagnosis& d) {
            "), effect " + Fmt(f.effect_rms) + " vs noise " + Fmt(f.noise) + "\n";
       s += "    held out (time-blocked): RMSE " + Fmt(f.rmse_before) + " -> " + Fmt(f.rmse_after) + ", R^2 " +
            Fmt(f.r2_before, "%.5f") + " -> " + Fmt(f.r2_after, "%.5f") + "\n";
+      if (!f.mechanism.empty()) s += "    mechanism: " + f.mechanism + "\n";
+      for (size_t k = 0; k < f.forms.size() && f.forms.size() > 1; ++k)
+        s += std::string(k ? "          " : "    forms: ") + f.forms[k].id + " held-out RMSE " + Fmt(f.forms[k].heldout_rmse) +
+             (k == 0 ? " (best)" : "") + "\n";
+      const std::string gap = FlightGap(c, f, d.roles);
+      if (!gap.empty()) s += "    in flight: " + gap + "\n";
       for (const auto& a : f.alternatives)
         s += "    equally plausible: " + a.cause + " (delta log-likelihood " + Fmt(a.delta_loglik, "%.2f") + ")\n";
       if (f.ambiguous) s += "    to separate them: " + f.experiment + "\n";
@@ -375,6 +512,19 @@ bool ExtendModel(const ModelFile& model, const BenchDiagnosis& d, const std::str
   json summary = json::array();
   for (const auto& c : d.components) {
     if (c.findings.empty()) continue;
+    if (!model.components.count(c.component)) {
+      notes->push_back(c.component + ": findings on the raw rows are not written into the model (it has no " + c.component +
+                       " component)");
+      continue;
+    }
+    std::string gap;
+    for (const auto& f : c.findings) {
+      const std::string g = FlightGap(c, f, d.roles);
+      if (!g.empty()) gap = g;
+    }
+    if (!gap.empty())
+      notes->push_back(c.component + ": the extension is written for the bench (reports, validation) but is NOT usable "
+                       "in flight: " + gap);
     const Problem& p = c.problem;
     ModelFile trial = *out;
     ComponentInfo& comp = trial.components.at(c.component);
@@ -387,7 +537,8 @@ bool ExtendModel(const ModelFile& model, const BenchDiagnosis& d, const std::str
       if (t.factors.size() > static_cast<size_t>(kMaxFactors)) ok = false, why = "a term has more than " + std::to_string(kMaxFactors) + " factors";
       for (const auto& f : t.factors) {
         if (!ok) break;
-        const std::string& name = p.names[f.var];
+        const std::string rt = RuntimeNameOf(d.roles, p.names[f.var]);
+        const std::string& name = rt.empty() ? p.names[f.var] : rt;
         int idx = trial.index_of(name);
         if (idx < 0) {
           if (kNumInputs + trial.auxiliary.size() >= static_cast<size_t>(kMaxVars)) {

@@ -5,8 +5,20 @@
 //   Fz, Tz, Fy, Tx, Ty, Fx   rows where that column is measured, diagnosed directly
 //   Fx_upper, Fx_lower       through the differential split of the lateral rows (split.h):
 //                            one row per reversed pair, auxiliary channels averaged over it
+//   Fx (composed)            when the model has Fx_upper and Fx_lower but no Fx: the raw Fx rows
+//                            against Fx_upper + Fx_lower as the allocator composes them, so a
+//                            row-level effect (servo backlash: the direction from which each
+//                            deflection was reached) is tested before the pairing averages it
+//                            away or turns it into a higher-order term. Only channel, time and
+//                            history hypotheses here (input shapes belong to the split parts).
 // Every auxiliary column of the log (t, vbat, temp, or any other numeric column) is a
-// candidate cause; the time channel (default "t") also drives the drift hypotheses.
+// candidate cause unless its role (roles.h) is response: roles come from the log's
+// "# roles:" comments, overridden by BenchOptions::roles (--role). The time channel (default
+// "t") also drives the drift hypotheses. The throttles eta1/eta2 are the inputs a supply
+// scales (supply_scaling hypotheses).
+// Flight: an extension is usable in flight only when every auxiliary it needs is a channel the
+// runtime reads (roles.h RuntimeReadableChannels), directly or through "# runtime: col=name";
+// the extended model names it by its runtime name, and the findings say when it cannot.
 // A model/log pair that does not belong together (inputs or auxiliaries missing, input ranges
 // in other units, a prediction worse than a constant) is refused with a clear error.
 #include <nlohmann/json.hpp>
@@ -14,6 +26,7 @@
 #include <vector>
 
 #include "ident/diagnose/engine.h"
+#include "ident/diagnose/roles.h"
 #include "runtime/io/csv_table.h"
 #include "runtime/model/model_file.h"
 
@@ -24,12 +37,19 @@ struct BenchOptions {
   std::string time_column = "t";
   double split_tol = 1e-6;
   std::vector<std::string> only;  // components to diagnose (empty: all the log measures)
+  ChannelRoles roles;             // override the log's "# roles:" / "# runtime:" comments
+  std::vector<std::string> scalable = {"eta1", "eta2"};
+  bool composed_fx = true;        // also diagnose the raw Fx rows against the composed model
 };
 
 struct BenchDiagnosis {
   std::vector<Diagnosis> components;
   std::vector<std::string> notes;
+  ChannelRoles roles;  // the roles used (log comments merged with the options)
 };
+
+// The runtime name of a column (itself when it has none); "" when the runtime cannot read it.
+std::string RuntimeNameOf(const ChannelRoles& roles, const std::string& column);
 
 // Checks that the log can be used with the model; the error says what does not match.
 bool CheckModelMatchesLog(const ModelFile& model, const CsvTable& log, std::string* error);

@@ -16,6 +16,7 @@ const char* FamilyName(Family f) {
     case Family::kDrift: return "drift";
     case Family::kOrder: return "order";
     case Family::kCustom: return "custom";
+    case Family::kSupply: return "supply_scaling";
   }
   return "?";
 }
@@ -97,7 +98,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
   std::vector<int> varying;
   for (int v : p->inputs)
     if (Varies(p->x.col(v))) varying.push_back(v);
-  for (const auto& f : InputMonomials(varying, opt.input_degree, p->odd)) {
+  for (const auto& f : InputMonomials(varying, p->input_shape ? opt.input_degree : 0, p->odd)) {
     if (in_model(f)) continue;
     Hypothesis h;
     h.terms = {{f, 1.0}};
@@ -119,10 +120,50 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
     hs.push_back(h);
   }
 
-  // Other channels: offset, gain on the prediction, interaction with each input.
-  for (int a : p->channels) {
+  // Other channels: offset, gain on the prediction, interaction with each input; for a
+  // condition also the supply that scales an actuator. Responses get the same forms, marked as
+  // mediators (evidence for the mechanism, never a cause).
+  std::vector<std::pair<int, bool>> chans;
+  for (int a : p->channels) chans.push_back({a, false});
+  for (int a : p->responses) chans.push_back({a, true});
+  for (const auto& [a, mediator] : chans) {
     if (a == p->time || !Varies(p->x.col(a))) continue;
     const std::string an = p->names[a];
+    const size_t first = hs.size();
+    if (!mediator)
+      for (int v : p->scalable) {
+        if (std::find(varying.begin(), varying.end(), v) == varying.end()) continue;
+        Hypothesis h;
+        h.family = Family::kSupply;
+        h.id = "supply:" + an + "*" + p->names[v];
+        h.vars = {a, v};
+        std::string cols;
+        for (size_t k = 0; k < p->model.size(); ++k) {
+          int pw = 0;
+          for (const auto& f : p->model[k].factors)
+            if (f.var == v) pw = f.pow;
+          if (pw == 0) continue;
+          h.columns.push_back(Mul(p->model[k].factors, a, pw));
+          h.replaces.push_back(static_cast<int>(k));
+          cols += (cols.empty() ? "" : " + ") + FormatFactors(*p, h.columns.back());
+        }
+        // The pruned terms are part of the model's family (the fit dropped them on data where
+        // the supply sagged): substituted too, so the physical shape can be restored.
+        for (const auto& q : p->pruned) {
+          int pw = 0;
+          for (const auto& f : q)
+            if (f.var == v) pw = f.pow;
+          if (pw == 0) continue;
+          h.columns.push_back(Mul(q, a, pw));
+          cols += (cols.empty() ? "" : " + ") + FormatFactors(*p, h.columns.back());
+        }
+        if (h.columns.empty()) continue;
+        h.form = "the model with " + p->names[v] + " -> " + p->names[v] + " * " + an + " / " + an + "_ref: " + cols;
+        h.cause = Words(*p, a) + " scales what " + Words(*p, v) + " does (the actuator sees " + p->names[v] + " * " + an +
+                  " / " + an + "_ref, as a battery-voltage compensation assumes)";
+        h.needs_control = true;
+        hs.push_back(h);
+      }
     {
       Hypothesis h;
       h.family = Family::kAuxOffset;
@@ -159,6 +200,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
       h.needs_control = true;
       hs.push_back(h);
     }
+    for (size_t k = first; k < hs.size(); ++k) hs[k].mediator = mediator;
   }
 
   // Time: linear drift, warm-up shapes, gain drift.
@@ -208,21 +250,23 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
   if (opt.order && n > 2) {
     for (int v : varying) {
       const std::string vn = p->names[v];
+      // The direction of the last change, held while x stays (a servo with backlash rests on
+      // the side it was driven from), and the previous row's setpoint.
       Eigen::VectorXd dir = Eigen::VectorXd::Zero(n), prev(n);
       prev[0] = p->x(0, v);
       for (int r = 1; r < n; ++r) {
         const double dv = p->x(r, v) - p->x(r - 1, v);
-        dir[r] = dv > 0 ? 1.0 : (dv < 0 ? -1.0 : 0.0);
+        dir[r] = dv > 0 ? 1.0 : (dv < 0 ? -1.0 : dir[r - 1]);
         prev[r] = p->x(r - 1, v);
       }
       if (Varies(dir)) {
-        const int c = add_column("dir_" + vn, "1", "sign(" + vn + " - previous " + vn + ")", v, dir);
+        const int c = add_column("dir_" + vn, "1", "sign of the last change of " + vn + " (held while it stays)", v, dir);
         Hypothesis h;
         h.family = Family::kOrder;
         h.id = "order:dir_" + vn;
         h.vars = {v};
         h.terms = {{odd_wrap({{c, 1}}), 1.0}};
-        h.form = FormatFactors(*p, h.terms[0].factors) + " (dir_" + vn + " = sign(" + vn + " - previous " + vn + "))";
+        h.form = FormatFactors(*p, h.terms[0].factors) + " (dir_" + vn + " = sign of the last change of " + vn + ")";
         h.cause = "hysteresis or backlash in " + Words(*p, v) + ": the response depends on the direction from which the setpoint was approached";
         h.needs_control = true;
         hs.push_back(h);

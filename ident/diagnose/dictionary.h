@@ -7,8 +7,14 @@
 //   aux_gain        a channel scales the predicted force (c * vbat * prediction: battery sag)
 //   aux_interaction a channel changes the slope of one input (c * temp * eta1)
 //   drift           time: linear drift, warm-up 1-exp(-t/tau), gain drift t * prediction
-//   order           the command history: direction of approach sign(x - x_prev) (hysteresis,
-//                   backlash) and the previous setpoint x_prev (memory)
+//   supply_scaling  a supply scales what an actuator does: the model's own polynomial with
+//                   u -> u * c / c_ref (the rotor sees eta * vbat / v_ref, the form of ArduPilot's
+//                   battery-voltage compensation). Linear in the refitted coefficients: every
+//                   model term u^k * m becomes u^k * c^k * m (c_ref is absorbed into them); the
+//                   substituted terms replace the model's terms in u (Hypothesis::replaces)
+//   order           the command history of every input: the direction of approach (the sign of
+//                   the last change of x, held while x stays: hysteresis, servo backlash) and the
+//                   previous setpoint x_prev (memory)
 //   custom          whatever a DictionaryExtension adds (DictionaryOptions::extensions)
 // Every numeric channel of the problem is a candidate, so a new logged column needs no code.
 // History and warm-up features are derived columns appended to the problem (named
@@ -26,7 +32,7 @@
 
 namespace flt::diagnose {
 
-enum class Family { kHigherOrder, kCoupling, kAuxOffset, kAuxGain, kAuxInteraction, kDrift, kOrder, kCustom };
+enum class Family { kHigherOrder, kCoupling, kAuxOffset, kAuxGain, kAuxInteraction, kDrift, kOrder, kCustom, kSupply };
 const char* FamilyName(Family f);
 
 struct Hypothesis {
@@ -36,7 +42,13 @@ struct Hypothesis {
   std::string form;    // formula in words/monomials, e.g. "c * vbat * prediction"
   std::vector<int> vars;   // columns involved (derived columns name their source here)
   std::vector<Term> terms; // the added column = sum of coef * factors (coef: fixed multiplier)
+  // More than one added column, each with a free coefficient (supply_scaling); when set,
+  // `terms` is unused. `replaces`: indices into Problem::model of the terms they replace.
+  std::vector<std::vector<Factor>> columns;
+  std::vector<int> replaces;
   bool needs_control = false;
+  // Involves a response channel: tested as the mechanism of a finding, never accepted as one.
+  bool mediator = false;
 };
 
 struct DerivedColumn {

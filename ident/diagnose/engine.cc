@@ -20,9 +20,14 @@ std::string Fmt(double v, const char* f = "%.4g") {
   return b;
 }
 
-Eigen::VectorXd HypColumn(const Problem& p, const Hypothesis& h) {
-  Eigen::VectorXd c = Eigen::VectorXd::Zero(p.x.rows());
-  for (const auto& t : h.terms) c += t.coef * TermColumn(p, t.factors);
+Eigen::MatrixXd HypColumns(const Problem& p, const Hypothesis& h) {
+  if (!h.columns.empty()) {
+    Eigen::MatrixXd c(p.x.rows(), h.columns.size());
+    for (size_t j = 0; j < h.columns.size(); ++j) c.col(j) = TermColumn(p, h.columns[j]);
+    return c;
+  }
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(p.x.rows(), 1);
+  for (const auto& t : h.terms) c.col(0) += t.coef * TermColumn(p, t.factors);
   return c;
 }
 
@@ -41,7 +46,8 @@ struct Heldout {
 // K contiguous blocks in row order; each predicted from a fit on the others.
 Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds) {
   const int n = static_cast<int>(y.size());
-  folds = std::max(2, std::min(folds, n / 4));
+  // Each block needs at least 2 rows (an 11-step thrust-stand sweep still gets 5 blocks).
+  folds = std::max(2, std::min(folds, n / 2));
   double sse = 0;
   for (int k = 0; k < folds; ++k) {
     const int lo = static_cast<int>(static_cast<long long>(n) * k / folds);
@@ -66,22 +72,49 @@ struct Score {
   double drss = 0, rss1 = 0, f = 0, p = 1, effect = 0;
 };
 
-Score Test(const Projector& P, const Eigen::VectorXd& ry, double rss0, const Eigen::VectorXd& col, int n) {
+// Nested F-test of adding the columns of `cols` to the basis of P (ry: y's residual on it).
+Score Test(const Projector& P, const Eigen::VectorXd& ry, double rss0, const Eigen::MatrixXd& cols, int n) {
   Score s;
-  const Eigen::VectorXd rh = P.Residual(col);
-  const double centred = (col.array() - col.mean()).square().sum();
-  const double rr = rh.squaredNorm();
-  if (!(rr > 1e-9 * std::max(centred, 1e-300)) || rr <= 1e-300) return s;  // not separable from C
+  const Eigen::MatrixXd rh_all = P.Residual(cols);
+  Eigen::MatrixXd rh(n, 0);
+  for (int j = 0; j < cols.cols(); ++j) {
+    const double centred = (cols.col(j).array() - cols.col(j).mean()).square().sum();
+    const double rr = rh_all.col(j).squaredNorm();
+    if (!(rr > 1e-9 * std::max(centred, 1e-300)) || rr <= 1e-300) continue;  // not separable from C
+    rh = HCat(rh, rh_all.col(j));
+  }
+  if (rh.cols() == 0) return s;
+  const Projector Ph(rh);
+  const int q = Ph.rank();
+  if (q == 0) return s;
   s.identifiable = true;
-  const double dot = rh.dot(ry);
-  s.drss = std::min(dot * dot / rr, rss0);
-  s.rss1 = std::max(rss0 - s.drss, 1e-300);
-  const int dof2 = n - P.rank() - 1;
+  s.rss1 = std::max(std::min(Ph.Residual(ry).squaredNorm(), rss0), 1e-300);
+  s.drss = std::max(rss0 - s.rss1, 0.0);
+  const int dof2 = n - P.rank() - q;
   if (dof2 < 1) return s;
-  s.f = s.drss / (s.rss1 / dof2);
-  s.p = FSurvival(s.f, 1.0, dof2);
+  s.f = (s.drss / q) / (s.rss1 / dof2);
+  s.p = FSurvival(s.f, q, dof2);
   s.effect = std::sqrt(s.drss / n);
   return s;
+}
+
+// R^2 of v on C over K interleaved folds (row r in fold r % K): how well C predicts v at rows
+// it was not fitted on, without the extrapolation that contiguous blocks would test.
+double InterleavedR2(const Eigen::MatrixXd& C, const Eigen::VectorXd& v, int folds) {
+  const int n = static_cast<int>(v.size());
+  double sse = 0;
+  for (int k = 0; k < folds; ++k) {
+    int nt = 0;
+    for (int r = 0; r < n; ++r) nt += r % folds != k;
+    Eigen::MatrixXd Ct(nt, C.cols());
+    Eigen::VectorXd vt(nt);
+    for (int r = 0, i = 0; r < n; ++r)
+      if (r % folds != k) Ct.row(i) = C.row(r), vt[i++] = v[r];
+    const Eigen::VectorXd c = SolveLeastSquares(Ct, vt);
+    for (int r = k; r < n; r += folds) sse += std::pow(v[r] - C.row(r).dot(c), 2);
+  }
+  const double tss = (v.array() - v.mean()).square().sum();
+  return tss > 0 ? 1.0 - sse / tss : 0.0;
 }
 
 // Which cause a hypothesis names: channels (aux/time) by their names, inputs by theirs.
@@ -217,6 +250,90 @@ int Problem::index_of_name(const std::string& name) const {
   return -1;
 }
 
+namespace {
+
+// The role test of the undeclared channels (engine.h), and the record of every channel's role.
+void CheckRoles(Problem* p, const Options& opt, std::vector<RoleCheck>* checks, std::vector<std::string>* notes) {
+  const int n = static_cast<int>(p->x.rows());
+  std::vector<int> varying;
+  for (int v : p->inputs)
+    if (p->x.col(v).maxCoeff() > p->x.col(v).minCoeff()) varying.push_back(v);
+  Eigen::MatrixXd drive = Eigen::MatrixXd::Ones(n, 1);
+  for (const auto& f : InputMonomials(varying, n >= 40 ? 2 : 1, -1)) {
+    Eigen::VectorXd c = Eigen::VectorXd::Ones(n);  // plain monomials: no odd symmetry here
+    for (int r = 0; r < n; ++r)
+      for (const auto& k : f) c[r] *= std::pow(p->x(r, k.var), k.pow);
+    drive = HCat(drive, c);
+  }
+  drive = HCat(drive, p->y);
+  Eigen::VectorXd tt(n);
+  for (int r = 0; r < n; ++r) tt[r] = p->time >= 0 ? p->x(r, p->time) : r;
+  if (tt.maxCoeff() > tt.minCoeff()) tt = (tt.array() - tt.mean()) / (tt.maxCoeff() - tt.minCoeff());
+  Eigen::MatrixXd tb(n, 4);
+  tb << Eigen::VectorXd::Ones(n), tt, tt.array().square().matrix(), tt.array().cube().matrix();
+  const int folds = std::min(5, std::max(2, n / 4));
+  auto check = [&](int c, const std::string& declared) {
+    RoleCheck rc;
+    rc.name = p->names[c];
+    rc.declared = declared;
+    const Eigen::VectorXd v = p->x.col(c);
+    if (!(v.maxCoeff() > v.minCoeff())) {
+      rc.r2_drive = rc.r2_time = kNaN;
+      rc.role = declared == "undeclared" ? "condition" : declared;
+      rc.verdict = "constant in these rows: not tested, not a candidate";
+      return rc;
+    }
+    rc.r2_drive = InterleavedR2(drive, v, folds);
+    rc.r2_time = InterleavedR2(tb, v, folds);
+    const bool driven = rc.r2_drive >= opt.role_r2 && (1 - rc.r2_drive) <= opt.role_ratio * std::max(1 - rc.r2_time, 0.0);
+    const std::string nums = "R^2 " + Fmt(rc.r2_drive, "%.4f") + " from the commands and the response, " +
+                             Fmt(rc.r2_time, "%.4f") + " from time order";
+    if (declared != "undeclared") {
+      rc.role = declared;
+      rc.verdict = "declared " + declared + " (" + nums + ")";
+    } else if (driven) {
+      rc.role = "response";
+      rc.verdict = "driven by the commands and the response (" + nums + "): treated as a response";
+    } else {
+      rc.role = "condition";
+      rc.verdict = std::string(rc.r2_drive >= opt.role_r2 ? "explained by the commands, but time order explains it as well"
+                                                          : "not explained by the commands and the response") +
+                   " (" + nums + "): a condition";
+    }
+    return rc;
+  };
+  std::vector<int> keep;
+  for (int c : p->channels) {
+    const bool und = std::find(p->undeclared.begin(), p->undeclared.end(), c) != p->undeclared.end();
+    if (c == p->time) {
+      RoleCheck rc{p->names[c], und ? "undeclared" : "condition", "condition", kNaN, kNaN, "the time channel: a condition"};
+      checks->push_back(rc);
+      keep.push_back(c);
+      continue;
+    }
+    RoleCheck rc = check(c, und ? "undeclared" : "condition");
+    if (rc.role == "response") {
+      p->responses.push_back(c);
+      notes->push_back("channel '" + rc.name + "' has no declared role and is " + rc.verdict +
+                       " (declare it with '# roles: " + rc.name + "=condition' or --role to override)");
+    } else {
+      keep.push_back(c);
+    }
+    checks->push_back(rc);
+  }
+  for (int c : p->responses)
+    if (std::find(p->channels.begin(), p->channels.end(), c) == p->channels.end()) checks->push_back(check(c, "response"));
+  p->channels = keep;
+}
+
+int ChannelOf(const Problem& p, const Hypothesis& h) {
+  for (int v : h.vars)
+    if (std::find(p.inputs.begin(), p.inputs.end(), v) == p.inputs.end()) return v;
+  return -1;
+}
+
+}  // namespace
+
 bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::string* error) {
   *out = Diagnosis{};
   out->component = problem.component;
@@ -233,17 +350,28 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   }
   const Eigen::VectorXd pred = Prediction(p);
   out->residuals = AnalyseResiduals(p, p.y - pred, opt);
+  CheckRoles(&p, opt, &out->role_checks, &out->notes);
 
   const std::vector<Hypothesis> hs = BuildDictionary(&p, opt.dictionary, &out->derived);
-  const int m = static_cast<int>(hs.size());
+  const int m_all = static_cast<int>(hs.size());
+  int m = 0;
+  for (const auto& h : hs) m += !h.mediator;
   const double thr = opt.bonferroni ? opt.alpha / std::max(m, 1) : opt.alpha;
-  std::vector<Eigen::VectorXd> hcol(m);
-  for (int i = 0; i < m; ++i) hcol[i] = HypColumn(p, hs[i]);
+  std::vector<Eigen::MatrixXd> hcol(m_all);
+  for (int i = 0; i < m_all; ++i) hcol[i] = HypColumns(p, hs[i]);
 
   // Base: the model's own terms, re-fitted (a constant if it has none and is not odd).
   Eigen::MatrixXd B(n, 0);
   for (const auto& t : p.model) B = HCat(B, TermColumn(p, t.factors));
-  if (B.cols() == 0 && p.odd < 0) B = Eigen::MatrixXd::Ones(n, 1);
+  const bool base_constant = B.cols() == 0 && p.odd < 0;
+  if (base_constant) B = Eigen::MatrixXd::Ones(n, 1);
+  std::vector<bool> base_keep(B.cols(), true);  // false: replaced by an accepted supply form
+  auto base_kept = [&](const std::vector<int>& drop) {
+    Eigen::MatrixXd K(n, 0);
+    for (int j = 0; j < B.cols(); ++j)
+      if (base_keep[j] && std::find(drop.begin(), drop.end(), j) == drop.end()) K = HCat(K, B.col(j));
+    return K;
+  };
   Eigen::MatrixXd Pr(n, 0);
   for (const auto& q : p.pruned) Pr = HCat(Pr, TermColumn(p, q));
   // Control: all input monomials up to control_degree (fewer if the rows cannot carry them).
@@ -274,25 +402,28 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     if (std::isfinite(p.noise_sd) && p.noise_sd > 0) return p.noise_sd;
     return std::sqrt(rss_c / std::max(n - Pc.rank(), 1));
   };
+  // The model as it would be with hypothesis h added (its replaced base terms removed).
+  auto with = [&](int h) { return HCat(HCat(base_kept(hs[h].replaces), accepted_cols(-1)), hcol[h]); };
+  bool mediators_noted = false;
 
   for (int round = 0; round < opt.max_findings; ++round) {
-    const Eigen::MatrixXd Din = HCat(B, accepted_cols(-1));  // the model (held-out comparisons)
-    const Eigen::MatrixXd Dtest = HCat(Din, Pr);               // its family (tests)
+    const Eigen::MatrixXd Din = HCat(base_kept({}), accepted_cols(-1));  // the model (held-out comparisons)
+    const Eigen::MatrixXd Dtest = HCat(HCat(B, accepted_cols(-1)), Pr);  // its family (tests)
     const Eigen::MatrixXd Dctrl = HCat(Dtest, Ctrl);
     const Projector Pin(Dtest), Pctrl(Dctrl);
     const Eigen::VectorXd ryin = Pin.Residual(p.y), ryc = Pctrl.Residual(p.y);
     const double rssin = ryin.squaredNorm(), rssc = ryc.squaredNorm();
     const double noise = noise_now(Pctrl, rssc);
-    std::vector<Score> sc;
-    for (int i = 0; i < m; ++i) {
+    std::vector<Score> sc, med;
+    for (int i = 0; i < m_all; ++i) {
       if (std::find(accepted.begin(), accepted.end(), i) != accepted.end()) continue;
       Score s = hs[i].needs_control ? Test(Pctrl, ryc, rssc, hcol[i], n) : Test(Pin, ryin, rssin, hcol[i], n);
       s.h = i;
-      if (s.identifiable) sc.push_back(s);
+      if (s.identifiable) (hs[i].mediator ? med : sc).push_back(s);
     }
-    std::sort(sc.begin(), sc.end(), [](const Score& a, const Score& b) {
-      return a.p != b.p ? a.p < b.p : a.drss > b.drss;
-    });
+    auto by_p = [](const Score& a, const Score& b) { return a.p != b.p ? a.p < b.p : a.drss > b.drss; };
+    std::sort(sc.begin(), sc.end(), by_p);
+    std::sort(med.begin(), med.end(), by_p);
     const Heldout before = BlockedCv(Din, p.y, opt.folds);
     int chosen = -1;
     Heldout after;
@@ -302,7 +433,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       if (s.p >= thr) break;
       if (s.effect < opt.min_effect * noise) continue;
       ++checked;
-      after = BlockedCv(HCat(Din, hcol[s.h]), p.y, opt.folds);
+      after = BlockedCv(with(s.h), p.y, opt.folds);
       if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
         chosen = static_cast<int>(k);
         break;
@@ -310,7 +441,20 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       out->notes.push_back(hs[s.h].id + ": significant (p = " + Fmt(s.p, "%.2g") + ") but no held-out gain (RMSE " +
                            Fmt(before.rmse) + " -> " + Fmt(after.rmse) + "): not accepted");
     }
-    if (chosen < 0) break;
+    if (chosen < 0) {
+      // Only responses explain what is left: say so, name no cause.
+      if (!med.empty() && med[0].p < thr && med[0].effect >= opt.min_effect * noise && !mediators_noted) {
+        mediators_noted = true;
+        const Hypothesis& h = hs[med[0].h];
+        const int r = ChannelOf(p, h);
+        const std::string rn = r >= 0 ? p.names[r] : h.id;
+        out->mediators.push_back(rn);
+        out->notes.push_back("the residual of " + p.component + " follows the response " + rn + " (" + h.form + ", p = " +
+                             Fmt(med[0].p, "%.2g") + "), an outcome of the commands, not a cause; no logged condition "
+                             "explains it: log the condition that drives " + rn + " (supply voltage, temperature, ...)");
+      }
+      break;
+    }
     const Score best = sc[chosen];
     const Hypothesis& h = hs[best.h];
     Finding f;
@@ -330,18 +474,52 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     f.rmse_after = after.rmse;
     f.r2_before = before.r2;
     f.r2_after = after.r2;
-    // Ambiguity: other causes that explain the residual about as well (same basis for both).
     const std::string key = CauseKey(p, h);
+    // Every form of the same cause, held out: which one the physics prefers and by how much.
+    for (const Score& s : sc) {
+      const Hypothesis& o = hs[s.h];
+      if (CauseKey(p, o) != key || o.family == Family::kOrder) continue;
+      FormScore fs;
+      fs.id = o.id;
+      fs.form = o.form;
+      fs.family = o.family;
+      fs.p_value = s.p;
+      fs.heldout_rmse = s.h == best.h ? after.rmse : BlockedCv(with(s.h), p.y, opt.folds).rmse;
+      f.forms.push_back(fs);
+    }
+    std::sort(f.forms.begin(), f.forms.end(), [](const FormScore& a, const FormScore& b) { return a.heldout_rmse < b.heldout_rmse; });
+    // The mechanism: the response that explains the residual best, if it moves with the cause.
+    const int cause_ch = ChannelOf(p, h);
+    if (cause_ch >= 0 && !med.empty() && med[0].p < thr) {
+      const Hypothesis& mh = hs[med[0].h];
+      const int r = ChannelOf(p, mh);
+      if (r >= 0) {
+        const Projector Pc(Ctrl.cols() ? Ctrl : Eigen::MatrixXd::Ones(n, 1));
+        const Eigen::VectorXd a = Pc.Residual(p.x.col(cause_ch)), b = Pc.Residual(p.x.col(r));
+        const double den = std::sqrt(a.squaredNorm() * b.squaredNorm());
+        const double corr = den > 0 ? a.dot(b) / den : 0;
+        f.mechanism_variables = {p.names[r]};
+        f.mechanism_p = med[0].p;
+        f.mechanism_partial_r = corr;
+        const std::string& w = p.words.size() > size_t(r) && !p.words[r].empty() ? p.words[r] : p.names[r];
+        const std::string& wc = p.words.size() > size_t(cause_ch) && !p.words[cause_ch].empty() ? p.words[cause_ch] : p.names[cause_ch];
+        f.mechanism = p.component + " follows " + w + ", which " + (corr >= 0 ? "falls with " : "rises as ") + wc +
+                      (corr >= 0 ? "" : " falls") + " (partial correlation given the commands r = " + Fmt(corr, "%.3f") +
+                      "); " + p.names[r] + " is a response, so the cause is " + p.names[cause_ch];
+      }
+    }
+    // Ambiguity: other causes that explain the residual about as well (same basis for both).
     std::set<std::string> alt_keys;  // one alternative per other cause (sc is sorted: the best one)
-    const Eigen::VectorXd rh = Pin.Residual(hcol[best.h]);
-    const double rss_h = std::max(rssin - std::pow(rh.dot(ryin), 2) / rh.squaredNorm(), 1e-300);
+    const Projector Ph(HCat(Dtest, hcol[best.h]));
+    const double rss_h = std::max(Ph.Residual(p.y).squaredNorm(), 1e-300);
+    const Eigen::MatrixXd rh = Pin.Residual(hcol[best.h]);
     for (const Score& s : sc) {
       if (s.h == best.h || s.p >= thr) continue;
       const Hypothesis& o = hs[s.h];
       if (CauseKey(p, o) == key) continue;
-      const Eigen::VectorXd ro = Pin.Residual(hcol[s.h]);
-      if (ro.squaredNorm() <= 1e-300) continue;
-      const double rss_o = std::max(rssin - std::pow(ro.dot(ryin), 2) / ro.squaredNorm(), 1e-300);
+      const Projector Po(HCat(Dtest, hcol[s.h]));
+      const double rss_o = std::max(Po.Residual(p.y).squaredNorm(), 1e-300);
+      if (Po.rank() <= Pin.rank()) continue;
       const double dll = 0.5 * n * std::log(rss_o / rss_h);
       if (dll >= opt.ambiguity_log_ratio) continue;
       // A distinct second effect would still add after the chosen one: then it is not an alternative.
@@ -359,7 +537,9 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
         if (seen.insert(p.names[v]).second) alt.variables.push_back(p.names[v]);
       alt.p_value = s.p;
       alt.delta_loglik = dll;
-      alt.correlation = std::abs(rh.dot(ro)) / std::sqrt(rh.squaredNorm() * ro.squaredNorm());
+      const Eigen::VectorXd ro = Pin.Residual(hcol[s.h]).col(0), rh0 = rh.col(0);
+      const double den = std::sqrt(rh0.squaredNorm() * ro.squaredNorm());
+      alt.correlation = den > 0 ? std::abs(rh0.dot(ro)) / den : 0;
       // Keep one alternative per other cause: the best-fitting one.
       const std::string okey = CauseKey(p, o);
       if (!alt_keys.insert(okey).second) continue;
@@ -373,7 +553,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
         if (std::find(p.inputs.begin(), p.inputs.end(), v) == p.inputs.end()) ev = v;  // a channel, if any
       if (ev >= 0) {
         const Eigen::VectorXd rb = Projector(Din).Residual(p.y);
-        const Eigen::VectorXd ra = Projector(HCat(Din, hcol[best.h])).Residual(p.y);
+        const Eigen::VectorXd ra = Projector(with(best.h)).Residual(p.y);
         f.evidence_variable = p.names[ev];
         for (int r = 0; r < n; ++r) {
           f.evidence_x.push_back(p.x(r, ev));
@@ -383,6 +563,8 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       }
     }
     accepted.push_back(best.h);
+    for (int k : h.replaces)
+      if (k >= 0 && k < static_cast<int>(base_keep.size()) && !base_constant) base_keep[k] = false;
     out->findings.push_back(f);
 
     // Re-test the earlier findings given the new one.
@@ -395,6 +577,8 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       const Score s = Test(P, ry, ry.squaredNorm(), hcol[a], n);
       if (!s.identifiable || s.p >= thr) {
         out->notes.push_back(hs[a].id + ": dropped after " + h.id + " was accepted (p = " + Fmt(s.p, "%.2g") + ")");
+        for (int j : hs[a].replaces)
+          if (j >= 0 && j < static_cast<int>(base_keep.size())) base_keep[j] = true;
         accepted.erase(accepted.begin() + static_cast<long>(k));
         out->findings.erase(std::remove_if(out->findings.begin(), out->findings.end(),
                                            [&](const Finding& x) { return x.hypothesis.id == hs[a].id; }),
@@ -410,7 +594,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   if (!accepted.empty() && !p.pruned.empty()) {
     const double thr_p = opt.bonferroni ? opt.alpha / p.pruned.size() : opt.alpha;
     for (size_t q = 0; q < p.pruned.size(); ++q) {
-      Eigen::MatrixXd D = HCat(B, accepted_cols(-1));
+      Eigen::MatrixXd D = HCat(base_kept({}), accepted_cols(-1));
       for (int k : readmit) D = HCat(D, Pr.col(k));
       const Projector P(D);
       const Eigen::VectorXd ry = P.Residual(p.y);
@@ -426,7 +610,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   // Final joint fit on all rows: the extension's coefficients.
   Eigen::MatrixXd A = accepted_cols(-1);
   for (int k : readmit) A = HCat(A, Pr.col(k));
-  const Eigen::MatrixXd D = HCat(B, A);
+  const Eigen::MatrixXd D = HCat(base_kept({}), A);
   const Eigen::VectorXd coef = SolveLeastSquares(D, p.y);
   const Eigen::VectorXd fit = D * coef;
   out->rmse_fit = std::sqrt((p.y - fit).squaredNorm() / n);
@@ -442,13 +626,25 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       }
     terms.push_back({f, c});
   };
-  if (p.model.empty() && p.odd < 0) add({}, coef[col++]);
-  for (const auto& t : p.model) add(t.factors, coef[col++]);
+  if (base_constant) add({}, coef[col++]);
+  for (size_t k = 0; k < p.model.size(); ++k)
+    if (base_keep[k]) add(p.model[k].factors, coef[col++]);
   for (int a : accepted) {
-    const double c = coef[col++];
+    Finding* fp = nullptr;
     for (auto& f : out->findings)
-      if (f.hypothesis.id == hs[a].id) f.coef = c;
-    for (const auto& t : hs[a].terms) add(t.factors, c * t.coef);
+      if (f.hypothesis.id == hs[a].id) fp = &f;
+    if (!hs[a].columns.empty()) {
+      for (const auto& cf : hs[a].columns) {
+        const double c = coef[col++];
+        if (fp) fp->coefs.push_back(c);
+        add(cf, c);
+      }
+    } else {
+      const double c = coef[col++];
+      if (fp) fp->coefs.push_back(c);
+      for (const auto& t : hs[a].terms) add(t.factors, c * t.coef);
+    }
+    if (fp && !fp->coefs.empty()) fp->coef = fp->coefs[0];
   }
   for (int k : readmit) add(p.pruned[k], coef[col++]);
   out->refit_model = terms;

@@ -37,6 +37,8 @@ struct Options {
   int max_findings = 4;
   int control_degree = 3;
   double ambiguity_log_ratio = 3.0;  // ln-likelihood units (an evidence ratio of e^3 ~ 20)
+  double role_r2 = 0.95;     // role test of undeclared channels (see above)
+  double role_ratio = 0.25;
   int bins = 5;
   DictionaryOptions dictionary;
 };
@@ -64,13 +66,33 @@ struct Alternative {
   double p_value = 1, delta_loglik = 0, correlation = 0;  // vs the chosen finding
 };
 
+struct FormScore {
+  std::string id, form;
+  Family family = Family::kAuxOffset;
+  double p_value = 1, heldout_rmse = 0;
+};
+
+struct RoleCheck {
+  std::string name;
+  std::string declared;  // "condition", "response" or "undeclared"
+  std::string role;      // the role used: declared, else the test's verdict
+  double r2_drive = 0, r2_time = 0;  // interleaved 5-fold R^2 (NaN: not computed)
+  std::string verdict;   // plain words
+};
+
 struct Finding {
   Hypothesis hypothesis;
   std::vector<std::string> variables;  // names of the columns involved
   double f_stat = 0, p_value = 1, threshold = 0;
   int hypotheses_tested = 0;
   double effect_rms = 0, noise = 0;
-  double coef = 0;  // of the added column, in the final joint fit
+  double coef = 0;  // of the added column, in the final joint fit (the first, for several)
+  std::vector<double> coefs;  // of every added column
+  // The response through which the condition acts, when one explains the residual too.
+  std::string mechanism;
+  std::vector<std::string> mechanism_variables;
+  double mechanism_p = 1, mechanism_partial_r = 0;
+  std::vector<FormScore> forms;  // every form of this cause, held out (the winner first)
   double rmse_before = 0, rmse_after = 0, r2_before = 0, r2_after = 0;  // held out
   bool ambiguous = false;
   std::vector<Alternative> alternatives;
@@ -86,6 +108,8 @@ struct Diagnosis {
   std::vector<Finding> findings;
   std::vector<std::string> notes;
   std::vector<DerivedColumn> derived;
+  std::vector<RoleCheck> role_checks;  // every channel of the problem
+  std::vector<std::string> mediators;  // significant response explanations when no condition was found
   Problem problem;  // with the derived columns appended
   // Final joint fit (all rows): base terms' coefficients and the findings' coefficients.
   std::vector<Term> refit_model;

@@ -37,7 +37,17 @@ struct Problem {
   // re-admits those that are significant once the findings are accounted for.
   std::vector<std::vector<Factor>> pruned;
   std::vector<int> inputs;         // columns the model is a function of
-  std::vector<int> channels;       // other logged channels: candidate causes
+  std::vector<int> channels;       // other logged channels: conditions, candidate causes
+  // Channel roles (roles.h): responses are outcomes of the commands; they are tested only as
+  // the mechanism of a finding (mediators), never named as its cause. `undeclared` lists the
+  // channels whose role the log did not declare: the engine tests whether the data show them
+  // driven by the commands and the response (engine.h) and moves those to `responses`.
+  std::vector<int> responses;
+  std::vector<int> undeclared;
+  // Inputs a supply can scale (actuator commands such as a throttle): the supply-scaling
+  // hypothesis substitutes u -> u * c / c_ref in the model's own polynomial for these.
+  std::vector<int> scalable;
+  bool input_shape = true;         // offer higher-order and coupling hypotheses in the inputs
   int time = -1;                   // time channel (s), or -1; drift hypotheses use it
   int odd = -1;                    // model odd in this input: evaluated as sign(x)*P(|x|)
   std::vector<int> line;           // source line of each row (messages), may be empty

@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "ident/diagnose/roles.h"
 #include "ident/io/bench_log.h"
 #include "runtime/model/polynomial.h"
 
@@ -110,6 +111,19 @@ bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std:
     cur += ch;
   }
   return flush();
+}
+
+// The role of an auxiliary column the importer keeps (DESIGN.md "Channel roles"), by what the
+// stand measures: the supply voltage and temperatures are conditions; current, power, speeds,
+// efficiency and any further force or torque reading are outcomes of the command (responses).
+// Unknown columns stay undeclared (diagnose then tests them).
+diagnose::Role StandRole(const StandColumn& c) {
+  const std::string n = Lower(c.name);
+  auto has = [&](const char* w) { return n.find(w) != std::string::npos; };
+  if (has("voltage") || has("temp")) return diagnose::Role::kCondition;
+  if (has("current") || has("power") || has("speed") || has("rpm") || has("efficiency") || has("thrust") || has("torque"))
+    return diagnose::Role::kResponse;
+  return diagnose::Role::kUndeclared;
 }
 
 // Converts source column `c` to the unit of `dest`; the description goes to *how.
@@ -238,6 +252,8 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
   const double nan = std::numeric_limits<double>::quiet_NaN();
   out->comments.push_back("imported from " + source + " by float-ident import (format " + out->format + ")");
   std::vector<std::string> units;
+  std::vector<std::pair<std::string, diagnose::Role>> roles;
+  std::map<std::string, std::string> runtime_names;
   // Canonical columns in DESIGN.md order.
   std::vector<std::string> order = {"t"};
   for (const auto* nm : kInputNames) order.push_back(nm);
@@ -280,6 +296,7 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
       }
     }
     out->comments.push_back(d + " <- " + how);
+    if (d == "t") roles.push_back({d, diagnose::Role::kCondition});
     out->log.add_column(d, std::move(v));
     units.push_back(d + " " + (d == "t" ? "s" : UnitOf(d) == "1" ? "fraction" : UnitOf(d)));
   }
@@ -296,12 +313,16 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
     std::string name = SanitizeName(c.name) + (c.unit.empty() ? "" : "_" + SanitizeName(c.unit));
     for (int k = 2; names.count(name); ++k) name = SanitizeName(c.name) + "_" + std::to_string(k);
     names.insert(name);
+    roles.push_back({name, StandRole(c)});
+    // The stand's supply voltage is what the vehicle reads as vbat in flight.
+    if (Lower(c.name) == "voltage" && UnitKey(c.unit) == "v") runtime_names[name] = "vbat";
     out->log.add_column(name, c.values);
     units.push_back(name + " " + (c.unit.empty() ? "(none)" : c.unit) + " ('" + c.header + "')");
   }
   std::string u = "units:";
   for (size_t i = 0; i < units.size(); ++i) u += (i ? ", " : " ") + units[i];
   out->comments.push_back(u);
+  for (const auto& c : diagnose::FormatRoleComments(roles, runtime_names)) out->comments.push_back(c);
   if (!dropped.empty()) {
     std::string d = "dropped:";
     for (const auto& s : dropped) d += " " + s;

@@ -15,6 +15,11 @@
 // a default with the same DEST. Every other numeric column is kept as an auxiliary channel
 // named SanitizeName(name) + "_" + SanitizeName(unit) (e.g. "voltage_v"), its unit recorded in
 // the "# units:" comment. Empty and text columns are dropped and listed in a comment.
+// Roles (DESIGN.md "Channel roles") are written as "# roles: t=condition, voltage_v=condition,
+// current_a=response, ...": voltage and temperature columns are conditions; current, power,
+// speed/RPM, efficiency, thrust and torque readings not mapped to a force are responses; other
+// columns stay undeclared. A "Voltage (V)" column is also declared the runtime's supply voltage:
+// "# runtime: voltage_v=vbat".
 #include <string>
 #include <string_view>
 #include <vector>
