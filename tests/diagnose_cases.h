@@ -46,6 +46,11 @@ inline Expected ExpectedFor(HiddenEffect e) {
     case HiddenEffect::kTempDrift: return {"Fz", {"aux_offset", "aux_gain", "aux_interaction"}, {"temp"}, {"t", "vbat"}};
     case HiddenEffect::kTimeDrift: return {"Fz", {"drift"}, {"t"}, {"temp", "vbat"}};
     case HiddenEffect::kHysteresis: return {"Fz", {"order"}, {"eta1"}, {"t", "temp", "vbat"}};
+    case HiddenEffect::kSupplyLimited:
+      return {"Fz", {"supply_scaling", "aux_gain", "aux_interaction", "aux_offset"}, {"vbat"},
+              {"t", "temp", "current_a", "power_w", "speed_rpm", "efficiency_gf_w"}};
+    case HiddenEffect::kBacklashTheta1: return {"Fx", {"order"}, {"theta1"}, {"t", "temp", "vbat"}};
+    case HiddenEffect::kBacklashTheta2: return {"Fx", {"order"}, {"theta2"}, {"t", "temp", "vbat"}};
     case HiddenEffect::kNone: break;
   }
   return {};
@@ -57,6 +62,8 @@ struct CaseResult {
   bool clean = false;         // detected, and it is the component's only finding
   bool ambiguous = false;     // the first finding on the component is marked ambiguous
   bool confident_wrong = false;  // a non-ambiguous finding on the component with a wrong cause
+  bool response_named = false;   // a finding (any component) names a response channel
+  bool detected_any = false;     // a confident finding with the expected cause on any component
   std::string summary;
 };
 
@@ -70,6 +77,16 @@ inline bool Matches(const diagnose::Finding& f, const Expected& x) {
   return true;
 }
 
+// Responses a finding must never name as its cause (the supply-limited stand logs them).
+inline bool NamesResponse(const diagnose::Finding& f) {
+  for (const auto& v : f.variables)
+    if (v == "current_a" || v == "power_w" || v == "speed_rpm" || v == "efficiency_gf_w") return true;
+  return false;
+}
+
+// `expect`: the effect whose cause is checked (o.effect, or the effect a null twin hides not).
+inline CaseResult RunCaseWith(const EffectLogOptions& o, HiddenEffect expect, const std::vector<std::string>& only = {});
+
 inline CaseResult RunCase(HiddenEffect effect, double size, uint64_t seed, bool one_battery = false,
                           const std::vector<std::string>& only = {}) {
   EffectLogOptions o;
@@ -77,6 +94,10 @@ inline CaseResult RunCase(HiddenEffect effect, double size, uint64_t seed, bool 
   o.size = size;
   o.seed = seed;
   o.one_battery = one_battery;
+  return RunCaseWith(o, effect, only);
+}
+
+inline CaseResult RunCaseWith(const EffectLogOptions& o, HiddenEffect effect, const std::vector<std::string>& only) {
   EffectLogInfo info;
   CsvTable log = SimulateEffectBench(ModelTruth(TruthModel()), o, &info);
   IdentifyResult fit;
@@ -96,6 +117,10 @@ inline CaseResult RunCase(HiddenEffect effect, double size, uint64_t seed, bool 
   const Expected x = ExpectedFor(effect);
   for (const auto& c : d.components) {
     res.findings += static_cast<int>(c.findings.size());
+    for (const auto& f : c.findings) {
+      res.response_named |= NamesResponse(f);
+      res.detected_any |= Matches(f, x) && !f.ambiguous;
+    }
     for (const auto& f : c.findings) res.summary += " " + c.component + ":" + f.hypothesis.id + (f.ambiguous ? "(ambiguous)" : "");
     if (c.component != x.component || c.findings.empty()) continue;
     res.ambiguous = c.findings[0].ambiguous;

@@ -455,9 +455,35 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       }
       break;
     }
-    const Score best = sc[chosen];
+    // Every form of the same cause, held out: the physics form that predicts best wins (among
+    // the significant ones), and the others are reported with it.
+    std::vector<FormScore> forms;
+    Score best = sc[chosen];
+    {
+      const std::string key0 = CauseKey(p, hs[best.h]);
+      double best_rmse = after.rmse;
+      for (const Score& s : sc) {
+        const Hypothesis& o = hs[s.h];
+        if (CauseKey(p, o) != key0 || o.family == Family::kOrder) continue;
+        FormScore fs;
+        fs.id = o.id;
+        fs.form = o.form;
+        fs.family = o.family;
+        fs.p_value = s.p;
+        const Heldout ho = s.h == best.h ? after : BlockedCv(with(s.h), p.y, opt.folds);
+        fs.heldout_rmse = ho.rmse;
+        forms.push_back(fs);
+        if (s.p < thr && s.effect >= opt.min_effect * noise && ho.rmse < best_rmse) {
+          best_rmse = ho.rmse;
+          best = s;
+          after = ho;
+        }
+      }
+      std::sort(forms.begin(), forms.end(), [](const FormScore& a, const FormScore& b) { return a.heldout_rmse < b.heldout_rmse; });
+    }
     const Hypothesis& h = hs[best.h];
     Finding f;
+    f.forms = forms;
     f.hypothesis = h;
     {
       std::set<std::string> seen;
@@ -475,19 +501,6 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     f.r2_before = before.r2;
     f.r2_after = after.r2;
     const std::string key = CauseKey(p, h);
-    // Every form of the same cause, held out: which one the physics prefers and by how much.
-    for (const Score& s : sc) {
-      const Hypothesis& o = hs[s.h];
-      if (CauseKey(p, o) != key || o.family == Family::kOrder) continue;
-      FormScore fs;
-      fs.id = o.id;
-      fs.form = o.form;
-      fs.family = o.family;
-      fs.p_value = s.p;
-      fs.heldout_rmse = s.h == best.h ? after.rmse : BlockedCv(with(s.h), p.y, opt.folds).rmse;
-      f.forms.push_back(fs);
-    }
-    std::sort(f.forms.begin(), f.forms.end(), [](const FormScore& a, const FormScore& b) { return a.heldout_rmse < b.heldout_rmse; });
     // The mechanism: the response that explains the residual best, if it moves with the cause.
     const int cause_ch = ChannelOf(p, h);
     if (cause_ch >= 0 && !med.empty() && med[0].p < thr) {

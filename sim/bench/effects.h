@@ -4,7 +4,8 @@
 // The plan is the bench simulator's (vertical rig: random setpoints in shuffled order, Fz and
 // Tz measured; lateral rig: per lower-surface setting a theta1 = 0 row and three reversed
 // +d/-d pairs, Fx measured), one steady row per setpoint, 1.6 s apart, in the canonical CSV.
-// Auxiliary channels are always present as distractors:
+// Auxiliary channels are always present as distractors (their roles, all conditions, are
+// written into CsvTable::comments as "roles: ..."):
 //   t     s     time
 //   vbat  V     battery: packs of different charge swapped every 20 rows (14.9..16.6 V), minus
 //               a load sag of 0.35 V per 18 N of thrust, 0.01 V noise; with one_battery a single
@@ -43,6 +44,13 @@ enum class HiddenEffect {
   kTempDrift,   // Fz offset c*(temp - 22 degC) (load cell temperature coefficient)
   kTimeDrift,   // Fz zero drift c*t
   kHysteresis,  // Fz offset c*sign(eta1 - previous eta1) (rotor/ESC hysteresis)
+  // A supply-limited stand (implies supply_stand): the rotors see eta * (1 + k*(vbat/v_ref - 1))
+  // (k = 1 is the battery-voltage compensation form eta * vbat / v_ref), every force follows.
+  kSupplyLimited,
+  // Servo backlash (implies approach_both): the surface rests b degrees behind the command,
+  // against the direction of its last move: theta_eff = theta - b * sign(last change of theta).
+  kBacklashTheta1,
+  kBacklashTheta2,
 };
 const char* HiddenEffectName(HiddenEffect e);
 
@@ -50,6 +58,17 @@ struct EffectLogOptions {
   HiddenEffect effect = HiddenEffect::kNone;
   double size = 1.0;  // visible RMS of the effect in units of the observation's noise
   bool one_battery = false;
+  // The supply-limited stand's channels (with kSupplyLimited, or kNone for its null twin: the
+  // same sagging voltage, thrust that does not follow it): a bench supply whose set point
+  // changes every 20 rows (14.9..16.6 V) and sags 0.06 V/A with the current, down to a current
+  // limit of 28 A beyond which the voltage falls to hold it; logged as vbat, plus the responses
+  // current_a, power_w, speed_rpm (the rotors' speed, from the thrust) and efficiency_gf_w, with
+  // their roles in a "# roles:" comment.
+  bool supply_stand = false;
+  // Lateral plan whose deflections are reached from both sides (with kBacklash*, or kNone for
+  // the null twin): each setting's six reversed rows in random order and the lower deflection
+  // of every setting drawn afresh, so the direction of approach is not the sign of the command.
+  bool approach_both = false;
   int vertical_samples = 240;
   int lateral_settings = 30;
   double eta_min = 0.40, eta_max = 0.60;
