@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "ident/diagnose/roles.h"
 #include "ident/import/stand_import.h"
 #include "ident/io/bench_log.h"
 #include "runtime/model/model_file.h"
@@ -46,9 +47,35 @@ TEST(ImportStand, ReadsTheRcbenchmarkQuirks) {
   EXPECT_NE(all.find("voltage_v V"), std::string::npos) << all;
   EXPECT_NE(all.find("'Servo 1 (\xC2\xB5s)' (empty)"), std::string::npos) << all;
   EXPECT_NE(all.find("'App message' (text)"), std::string::npos) << all;
+  // Roles travel with the log (DESIGN.md "Channel roles"): time and voltage are conditions,
+  // and the voltage is the runtime's vbat.
+  EXPECT_NE(all.find("roles: t=condition, voltage_v=condition"), std::string::npos) << all;
+  EXPECT_NE(all.find("runtime: voltage_v=vbat"), std::string::npos) << all;
   // The canonical reader accepts the result.
   CsvTable back;
   ASSERT_TRUE(ParseBenchLog(FormatCsv(r.log, r.comments), "out.csv", &back, &err)) << err;
+}
+
+TEST(ImportStand, WritesTheRolesOfTheColumnsItConverts) {
+  const std::string text =
+      "Time (s),ESC signal (\xC2\xB5s),Thrust (gf),Voltage (V),Current (A),Motor Electrical Speed (RPM),"
+      "Electrical Power (W),Overall Efficiency (gf/W),Mystery (u)\n"
+      "0,1100,50,11.1,1.0,5000,11.1,4.5,3\n1,1500,200,11.0,5.0,12000,55,3.6,4\n";
+  ImportResult r;
+  std::string err;
+  ASSERT_TRUE(ImportStandExport(text, "r.csv", {}, &r, &err)) << err;
+  // Read from the written text, as `float-ident diagnose` does.
+  const std::string csv = FormatCsv(r.log, r.comments);
+  CsvTable back;
+  ASSERT_TRUE(ParseBenchLog(csv, "out.csv", &back, &err)) << err;
+  diagnose::ChannelRoles roles;
+  ASSERT_TRUE(diagnose::ParseRoleComments(csv, "out.csv", &roles, &err)) << err;
+  EXPECT_EQ(roles.of("t"), diagnose::Role::kCondition);
+  EXPECT_EQ(roles.of("voltage_v"), diagnose::Role::kCondition);
+  for (const char* c : {"current_a", "motor_electrical_speed_rpm", "electrical_power_w", "overall_efficiency_gf_w"})
+    EXPECT_EQ(roles.of(c), diagnose::Role::kResponse) << c;
+  EXPECT_EQ(roles.of("mystery_u"), diagnose::Role::kUndeclared);  // diagnose tests it from the data
+  EXPECT_EQ(roles.runtime_name.at("voltage_v"), "vbat");
 }
 
 TEST(ImportStand, ConvertsUnitsAndMapsSumsAndPwmRanges) {

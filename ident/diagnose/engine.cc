@@ -265,13 +265,21 @@ void CheckRoles(Problem* p, const Options& opt, std::vector<RoleCheck>* checks, 
       for (const auto& k : f) c[r] *= std::pow(p->x(r, k.var), k.pow);
     drive = HCat(drive, c);
   }
+  // The measured response enters as y, y^2 and y times each input (a response such as an
+  // efficiency or a power is a smooth function of the command and the force it produced).
+  const Eigen::MatrixXd no_y = drive;
   drive = HCat(drive, p->y);
+  if (n >= 40) {
+    drive = HCat(drive, p->y.array().square().matrix());
+    for (int v : varying) drive = HCat(drive, p->y.cwiseProduct(p->x.col(v)));
+  }
   Eigen::VectorXd tt(n);
   for (int r = 0; r < n; ++r) tt[r] = p->time >= 0 ? p->x(r, p->time) : r;
   if (tt.maxCoeff() > tt.minCoeff()) tt = (tt.array() - tt.mean()) / (tt.maxCoeff() - tt.minCoeff());
   Eigen::MatrixXd tb(n, 4);
   tb << Eigen::VectorXd::Ones(n), tt, tt.array().square().matrix(), tt.array().cube().matrix();
   const int folds = std::min(5, std::max(2, n / 4));
+  (void)no_y;
   auto check = [&](int c, const std::string& declared) {
     RoleCheck rc;
     rc.name = p->names[c];
