@@ -40,7 +40,8 @@ struct Expected {
 
 inline Expected ExpectedFor(HiddenEffect e) {
   switch (e) {
-    case HiddenEffect::kBatterySag: return {"Fz", {"aux_gain", "aux_interaction", "aux_offset"}, {"vbat"}, {"t", "temp"}};
+    case HiddenEffect::kBatterySag:
+      return {"Fz", {"aux_gain", "aux_interaction", "aux_offset", "supply_scaling"}, {"vbat"}, {"t", "temp"}};
     case HiddenEffect::kStall: return {"Fx_upper", {"higher_order"}, {"theta1"}, {"t", "temp", "vbat"}};
     case HiddenEffect::kCoupling: return {"Fz", {"coupling"}, {"eta1", "delta1"}, {"t", "temp", "vbat"}};
     case HiddenEffect::kTempDrift: return {"Fz", {"aux_offset", "aux_gain", "aux_interaction"}, {"temp"}, {"t", "vbat"}};

@@ -549,6 +549,7 @@ bool ExtendModel(const ModelFile& model, const BenchDiagnosis& d, const std::str
           VariableInfo v;
           v.name = name;
           v.unit = f.var < static_cast<int>(p.units.size()) ? p.units[f.var] : "";
+          if (v.unit.empty()) v.unit = UnitOf(name);
           v.seen_min = p.x.col(f.var).minCoeff();
           v.seen_max = p.x.col(f.var).maxCoeff();
           idx = trial.add_auxiliary(v);
