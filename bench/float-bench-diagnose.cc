@@ -25,7 +25,11 @@ struct Expect {
 
 Expect ExpectFor(HiddenEffect e) {
   switch (e) {
-    case HiddenEffect::kBatterySag: return {"Fz", {"aux_gain", "aux_interaction", "aux_offset"}, {"vbat"}};
+    case HiddenEffect::kBatterySag: return {"Fz", {"aux_gain", "aux_interaction", "aux_offset", "supply_scaling"}, {"vbat"}};
+    case HiddenEffect::kSupplyLimited:
+      return {"Fz", {"supply_scaling", "aux_gain", "aux_interaction", "aux_offset"}, {"vbat"}};
+    case HiddenEffect::kBacklashTheta1: return {"Fx", {"order"}, {"theta1"}};
+    case HiddenEffect::kBacklashTheta2: return {"Fx", {"order"}, {"theta2"}};
     case HiddenEffect::kStall: return {"Fx_upper", {"higher_order"}, {"theta1"}};
     case HiddenEffect::kCoupling: return {"Fz", {"coupling"}, {"eta1", "delta1"}};
     case HiddenEffect::kTempDrift: return {"Fz", {"aux_offset", "aux_gain", "aux_interaction"}, {"temp"}};
@@ -80,7 +84,8 @@ int main(int argc, char** argv) {
   std::printf("named cleanly = a finding on the component with the right cause, and no other finding there\n");
   std::printf("%-12s %6s | %-22s | %-22s\n", "effect", "size", "diagnose: found/clean", "stepwise: found/clean");
   for (auto e : {HiddenEffect::kBatterySag, HiddenEffect::kStall, HiddenEffect::kCoupling, HiddenEffect::kTempDrift,
-                 HiddenEffect::kTimeDrift, HiddenEffect::kHysteresis}) {
+                 HiddenEffect::kTimeDrift, HiddenEffect::kHysteresis, HiddenEffect::kSupplyLimited,
+                 HiddenEffect::kBacklashTheta1, HiddenEffect::kBacklashTheta2}) {
     const Expect x = ExpectFor(e);
     for (double size : {0.25, 0.5, 1.0, 2.0}) {
       int found[2] = {0, 0}, clean[2] = {0, 0};
@@ -109,6 +114,34 @@ int main(int argc, char** argv) {
       std::printf("%-12s %6.2f | %9.0f%% / %5.0f%%   | %9.0f%% / %5.0f%%\n", HiddenEffectName(e), size, 100.0 * found[0] / seeds,
                   100.0 * clean[0] / seeds, 100.0 * found[1] / seeds, 100.0 * clean[1] / seeds);
     }
+  }
+  // Null twins of issue 11: the supply-limited stand's channels (responses logged, thrust not
+  // following the voltage) and the both-sides lateral plan, nothing hidden; and whether any
+  // finding names a response (current_a, power_w, speed_rpm, efficiency_gf_w) as a cause.
+  for (int twin = 0; twin < 2; ++twin) {
+    int any[2] = {0, 0}, response[2] = {0, 0};
+    for (int s = 1; s <= seeds; ++s) {
+      EffectLogOptions o;
+      o.seed = 70000 + s;
+      o.supply_stand = twin == 0;
+      o.approach_both = twin == 1;
+      const CsvTable log = SimulateEffectBench(ModelTruth(truth), o, nullptr);
+      for (int k = 0; k < 2; ++k) {
+        diagnose::BenchDiagnosis d;
+        if (!run(log, k == 0 ? ours : naive, {}, &d)) continue;
+        bool a = false, r = false;
+        for (const auto& comp : d.components)
+          for (const auto& f : comp.findings) {
+            a = true;
+            for (const auto& v : f.variables) r |= v == "current_a" || v == "power_w" || v == "speed_rpm" || v == "efficiency_gf_w";
+          }
+        any[k] += a;
+        response[k] += r;
+      }
+    }
+    std::printf("null twin, %-14s: logs with any finding: diagnose %3.0f%%, stepwise %3.0f%%; naming a response: "
+                "diagnose %3.0f%%, stepwise %3.0f%%\n", twin == 0 ? "supply stand" : "both-sides plan",
+                100.0 * any[0] / seeds, 100.0 * any[1] / seeds, 100.0 * response[0] / seeds, 100.0 * response[1] / seeds);
   }
   // Null logs: polynomial truth (the model family is right) and physical truth (it is not).
   for (int physical = 0; physical < 2; ++physical) {

@@ -231,7 +231,16 @@ std::string Experiment(const Problem& p, const Hypothesis& a, const Hypothesis& 
   const bool b_time = std::find(b.vars.begin(), b.vars.end(), p.time) != b.vars.end() && p.time >= 0;
   std::string s = "In this log " + na + " and " + nb + " move together (their features correlate at r = " +
                   Fmt(corr, "%.3f") + " once the model is fitted), so the data cannot tell them apart. ";
-  if (a_time || b_time) {
+  const bool history = a.family == Family::kOrder || b.family == Family::kOrder;
+  const bool shape = a.family == Family::kHigherOrder || a.family == Family::kCoupling ||
+                     b.family == Family::kHigherOrder || b.family == Family::kCoupling;
+  if (history && shape) {
+    const std::string in = a.family == Family::kOrder ? nb : na;
+    s += "Hysteresis or backlash and a stall-like term are told apart by the direction of approach: repeat each "
+         "setpoint of " + in + " reached from both sides (from a larger and from a smaller value, in random order, e.g. "
+         "+d after 0 and +d after a larger +d'), so the side no longer follows the sign or the size of the command; a "
+         "history effect then changes with the side, a higher-order term does not.";
+  } else if (a_time || b_time) {
     const std::string other = a_time ? nb : na;
     s += "Repeat a set of setpoints later in the session with " + other +
          " changed by an independent step (e.g. a fresh battery or a bench supply set to several levels, in random "
