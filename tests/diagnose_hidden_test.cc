@@ -80,3 +80,46 @@ TEST(DiagnoseHidden, BacklashOnTheta2IsTheDirectionOfApproach) {
 
 }  // namespace
 }  // namespace flt::test
+
+namespace flt::test {
+namespace {
+
+// On the shipped plan every +d is reached from below and every -d from above, so through the
+// split backlash is a change of shape (renamed stall). The raw Fx rows still show the
+// direction of approach, and when the split also names a shape term in the same input, the
+// diagnosis says they may be one effect and which experiment separates them.
+TEST(DiagnoseHidden, ShippedPlanBacklashIsFoundOnTheRawRowsAndFlagged) {
+  const int seeds = Seeds();
+  int raw = 0, stall = 0, flagged = 0;
+  for (int s = 1; s <= seeds; ++s) {
+    EffectLogOptions o;
+    o.effect = HiddenEffect::kBacklashTheta1;
+    o.size = 1.0;
+    o.seed = 7000 + s;
+    o.shipped_plan = true;
+    const CsvTable log = SimulateEffectBench(ModelTruth(TruthModel()), o, nullptr);
+    IdentifyResult fit;
+    std::string err;
+    ASSERT_TRUE(Identify(log, "test", IdentifyOptions{}, &fit, &err)) << err;
+    const diagnose::BenchOptions bo;
+    diagnose::BenchDiagnosis d;
+    ASSERT_TRUE(diagnose::DiagnoseBench(fit.model, log, bo, &d, &err)) << err;
+    bool r = false, st = false, fl = false;
+    for (const auto& c : d.components)
+      for (const auto& f : c.findings) {
+        r |= c.component == "Fx" && f.hypothesis.id == "order:dir_theta1";
+        st |= c.component == "Fx_upper" && f.hypothesis.family == diagnose::Family::kHigherOrder;
+      }
+    for (const auto& n : d.notes) fl |= n.find("from both sides") != std::string::npos;
+    raw += r;
+    stall += st;
+    flagged += st && fl;
+  }
+  std::printf("[rates] backlash_theta1 on the shipped plan: history on raw Fx %d/%d, stall through the split %d/%d "
+              "(flagged with the experiment %d/%d)\n", raw, seeds, stall, seeds, flagged, stall);
+  EXPECT_GE(raw * 10, seeds * 8);
+  EXPECT_EQ(flagged, stall);
+}
+
+}  // namespace
+}  // namespace flt::test

@@ -359,6 +359,30 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
     }
     out->components.push_back(std::move(d));
   }
+  // A history effect on the raw rows and a shape term in the same input through the split are
+  // likely one effect seen twice (the pairing turns backlash into a change of shape): say so,
+  // with the experiment that separates them.
+  for (const auto& raw : out->components) {
+    if (raw.component != "Fx" || model.components.count("Fx")) continue;
+    for (const auto& f : raw.findings) {
+      if (f.hypothesis.family != Family::kOrder) continue;
+      for (const auto& c : out->components)
+        for (const auto& g : c.findings) {
+          if (c.component == "Fx" || (g.hypothesis.family != Family::kHigherOrder && g.hypothesis.family != Family::kCoupling))
+            continue;
+          for (const auto& v : f.variables) {
+            const std::string in = v.rfind("dir_", 0) == 0 || v.rfind("prev_", 0) == 0 ? v.substr(v.find('_') + 1) : v;
+            if (std::find(g.variables.begin(), g.variables.end(), in) == g.variables.end()) continue;
+            out->notes.push_back(c.component + ": " + g.hypothesis.id + " and the history effect " + f.hypothesis.id +
+                                 " on the raw Fx rows may be one effect (the split turns backlash into a change of "
+                                 "shape): reach every setpoint of " + in + " from both sides (from a larger and from a "
+                                 "smaller value, in random order) and diagnose again; a history effect changes with the "
+                                 "side, a stall term does not");
+            break;
+          }
+        }
+    }
+  }
   return true;
 }
 

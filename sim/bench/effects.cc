@@ -91,8 +91,8 @@ std::vector<double> Quadratic(const std::vector<double>& z) {
 CsvTable SimulateEffectBench(const BenchTruth& truth, const EffectLogOptions& opt, EffectLogInfo* info) {
   std::mt19937_64 rng(opt.seed);
   const bool supply_stand = opt.supply_stand || opt.effect == HiddenEffect::kSupplyLimited;
-  const bool approach_both = opt.approach_both || opt.effect == HiddenEffect::kBacklashTheta1 ||
-                             opt.effect == HiddenEffect::kBacklashTheta2;
+  const bool approach_both = opt.approach_both || (!opt.shipped_plan && (opt.effect == HiddenEffect::kBacklashTheta1 ||
+                                                                          opt.effect == HiddenEffect::kBacklashTheta2));
   std::uniform_real_distribution<double> eta(opt.eta_min, opt.eta_max);
   std::uniform_real_distribution<double> defl(-opt.deflection_max_deg, opt.deflection_max_deg);
   std::uniform_real_distribution<double> mag(5.0, opt.deflection_max_deg);

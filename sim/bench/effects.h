@@ -69,6 +69,9 @@ struct EffectLogOptions {
   // the null twin): each setting's six reversed rows in random order and the lower deflection
   // of every setting drawn afresh, so the direction of approach is not the sign of the command.
   bool approach_both = false;
+  // Backlash on the shipped plan instead (every +d reached from below, every -d from above):
+  // the case the data cannot separate from a change of shape (diagnose_hidden_test shows it).
+  bool shipped_plan = false;
   int vertical_samples = 240;
   int lateral_settings = 30;
   double eta_min = 0.40, eta_max = 0.60;
