@@ -26,8 +26,16 @@ const char* kAfter = kRed;
 void AddFindingDetails(const Finding& f, HtmlPage* page) {
   std::vector<std::vector<std::string>> rows;
   auto scalar = [](const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
-  for (const char* k : {"family", "hypothesis", "form", "coef", "ambiguous", "experiment"})
+  for (const char* k : {"family", "hypothesis", "form", "coef", "ambiguous", "experiment", "flight_usable", "flight_note"})
     if (f.raw.contains(k)) rows.push_back({k, scalar(f.raw[k])});
+  // The response through which the condition acts, and every form of the cause held out.
+  if (f.raw.contains("mechanism") && f.raw["mechanism"].is_object())
+    rows.push_back({"mechanism", f.raw["mechanism"].value("text", f.raw["mechanism"].dump())});
+  if (f.raw.contains("forms") && f.raw["forms"].is_array())
+    for (const auto& fm : f.raw["forms"])
+      if (fm.is_object())
+        rows.push_back({"form (held out)", fm.value("hypothesis", "?") + ": RMSE " +
+                                              (fm.contains("heldout_rmse") ? scalar(fm["heldout_rmse"]) : std::string("?"))});
   if (f.raw.contains("evidence") && f.raw["evidence"].is_object())
     for (const auto& [k, v] : f.raw["evidence"].items())
       if (!v.is_array() && !v.is_object()) rows.push_back({"evidence: " + k, scalar(v)});
