@@ -144,5 +144,40 @@ TEST(DiagnoseCli, ExtendedModelNeedsItsAuxiliaryAtRuntime) {
   EXPECT_GE(ext.components.at("Fz").terms.size(), fit.model.components.at("Fz").terms.size());
 }
 
+// Roles on the command line and in the log: a supply-limited stand log written with its
+// "# roles:" line; declaring vbat a response leaves no condition that explains the thrust, so
+// nothing is named (a note says a response explains it); a bad --role is refused.
+TEST(DiagnoseCli, RolesFromTheLogAndTheCommandLine) {
+  EffectLogOptions o;
+  o.effect = HiddenEffect::kSupplyLimited;
+  o.size = 3.0;
+  o.seed = 21;
+  CsvTable log = SimulateEffectBench(ModelTruth(TruthModel()), o, nullptr);
+  IdentifyResult fit;
+  std::string err;
+  ASSERT_TRUE(Identify(log, "test", IdentifyOptions{}, &fit, &err)) << err;
+  TempDir dir;
+  WriteFile(dir.file("log.csv"), FormatCsv(log, log.comments));
+  ASSERT_TRUE(SaveModelFile(dir.file("model.json"), fit.model, &err)) << err;
+  const std::string base = "diagnose " + dir.file("model.json") + " " + dir.file("log.csv") + " --component Fz --json " +
+                           dir.file("f.json");
+  auto r = RunTool("float-ident", base);
+  ASSERT_EQ(r.status, 0) << r.out;
+  auto j = nlohmann::json::parse(ReadFile(dir.file("f.json")));
+  ASSERT_FALSE(j["findings"].empty()) << r.out;
+  EXPECT_EQ(j["findings"][0]["variables"][0], "vbat") << r.out;
+  EXPECT_TRUE(j["findings"][0].contains("mechanism")) << r.out;
+  EXPECT_EQ(j["roles"]["declared"]["current_a"], "response");
+  r = RunTool("float-ident", base + " --role vbat=response");
+  ASSERT_EQ(r.status, 0) << r.out;
+  j = nlohmann::json::parse(ReadFile(dir.file("f.json")));
+  for (const auto& f : j["findings"])
+    for (const auto& v : f["variables"]) EXPECT_NE(v, "vbat") << r.out;
+  EXPECT_FALSE(j["components"]["Fz"]["mediators"].empty()) << r.out;
+  r = RunTool("float-ident", base + " --role vbat=maybe");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("NAME=condition or NAME=response"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace flt::test
