@@ -1,6 +1,6 @@
 # libFuzzer harnesses for the parsers that read untrusted bytes: Net F/T RDT datagrams, serial
 # F/T and actuator frames, thrust-stand exports, the canonical CSV reader (whole and streaming,
-# with the streaming steady-state extraction) and the model file.
+# with the streaming steady-state extraction), the model file and the channel-role comments.
 # Built only with clang and -DFLOAT_FUZZ=ON (see scripts/fuzz.sh). The parser sources are
 # compiled here with coverage instrumentation instead of linking the project libraries, so the
 # fuzz build does not depend on (or compile) Ceres code.
@@ -18,6 +18,7 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/ident/sensors/io_fd.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_table.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_import.cc
+  ${CMAKE_SOURCE_DIR}/ident/diagnose/roles.cc
   ${CMAKE_SOURCE_DIR}/ident/io/bench_log.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/csv_table.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/csv_reader.cc
@@ -33,10 +34,21 @@ find_package(Threads REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 target_link_libraries(float_fuzz_parsers PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB PkgConfig::ZSTD
                       Threads::Threads)
-foreach(name rdt_record serial_frame stand_import csv_table csv_stream model_file)
+# One harness per line: fuzz/<name>_fuzz.cc. scripts/fuzz.sh runs every fuzz/*_fuzz.cc.
+set(FLOAT_FUZZ_HARNESSES
+  rdt_record
+  serial_frame
+  stand_import
+  csv_table
+  csv_stream
+  model_file
+  roles
+)
+foreach(name ${FLOAT_FUZZ_HARNESSES})
   add_executable(fuzz_${name} ${name}_fuzz.cc)
   target_compile_options(fuzz_${name} PRIVATE ${FLOAT_FUZZ_FLAGS})
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(fuzz_${name} PRIVATE float_fuzz_parsers)
 endforeach()
-add_custom_target(fuzz_all DEPENDS fuzz_rdt_record fuzz_serial_frame fuzz_stand_import fuzz_csv_table fuzz_csv_stream fuzz_model_file)
+list(TRANSFORM FLOAT_FUZZ_HARNESSES PREPEND fuzz_ OUTPUT_VARIABLE FLOAT_FUZZ_TARGETS)
+add_custom_target(fuzz_all DEPENDS ${FLOAT_FUZZ_TARGETS})
