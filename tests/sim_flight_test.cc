@@ -63,14 +63,14 @@ TEST(TruthPlant, GroundEffectRaisesThrustByCheesemanBennett) {
   TruthPlant over(p);
   over.Reset(s, u0);
   over.Step(u0, 0, 1e-4);
-  p.ground_effect = false;
+  p.ground_effect.law = GroundEffectLaw::kNone;
   TruthPlant free(p);
   free.Reset(s, u0);
   free.Step(u0, 0, 1e-4);
   EXPECT_NEAR(over.height_lower(), h_lower, 1e-6);
   // Both rotors gain 1/(1-(R/4h)^2); with the upper rotor's h the smaller gain, the total
   // Fz gain lies between the two rotors' gains.
-  const double R = p.rotor_radius_m;
+  const double R = p.ground_effect.rotor_radius_m;
   const double g_lower = 1 / (1 - std::pow(R / (4 * h_lower), 2));
   const double g_upper = 1 / (1 - std::pow(R / (4 * (h_lower + p.aero.z_upper_m - p.aero.z_lower_m)), 2));
   const double ratio = over.wrench()[2] / free.wrench()[2];
@@ -80,7 +80,7 @@ TEST(TruthPlant, GroundEffectRaisesThrustByCheesemanBennett) {
 
 TEST(TruthPlant, BatterySagsWithLoadAndTime) {
   PlantParams p;
-  p.ground_effect = false;  // the plant falls freely here; keep the load constant
+  p.ground_effect.law = GroundEffectLaw::kNone;  // the plant falls freely here; keep the load constant
   Vec6 u0;
   u0 << 0.5, 0.5, 0, 0, 0, 0;
   TruthPlant plant(p);
@@ -151,7 +151,7 @@ TEST(FlightSim, HoverHoldsWithEveryEffectOffAndNoNoise) {
   fo.estimator = EstimatorParams{0.0, 0, 0, 0, 0};
   fo.plant_override = [](PlantParams* p) {
     p->battery_sag = false;
-    p->ground_effect = false;
+    p->ground_effect.law = GroundEffectLaw::kNone;
   };
   FlightResult r;
   ASSERT_TRUE(RunFlight(sc, kind, params, model, fo, &r, &err)) << err;

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include "sim/plant/plant_file.h"
+
 namespace flt::cli {
 
 std::string DefaultDataFile(const std::string& name) {
@@ -36,6 +38,9 @@ bool LoadSimInputs(std::string* model_path, std::string* params_path, ModelFile*
 void AddFlightSetupOptions(CLI::App* c, FlightSetupArgs* a) {
   c->add_option("--model,-m", a->model, "wrench model JSON (default: data/model.json)");
   c->add_option("--params,-p", a->params, "vehicle parameters JSON (default: data/vehicle.json)");
+  c->add_option("--plant", a->plant,
+                 "plant file (float-plant JSON, e.g. data/plant.json or a diagnose-flight -o file): the "
+                 "simulated truth; the scenario's world (table, payload, mismatch) applies on top");
   c->add_option("--seed", a->seed, "noise seed (same seed -> same log)")->capture_default_str();
   c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")->capture_default_str();
   c->add_flag("--short", a->short_run, "shortened scenario variants (as the tests fly them)");
@@ -47,6 +52,12 @@ bool LoadFlightSetup(const FlightSetupArgs& a, FlightSetup* out, std::string* er
   out->model_path = a.model;
   out->params_path = a.params;
   if (!LoadSimInputs(&out->model_path, &out->params_path, &out->model, &out->params, error)) return false;
+  out->plant_path = a.plant;
+  if (!a.plant.empty()) {
+    sim::PlantFile pf;
+    if (!sim::LoadPlantFile(a.plant, &pf, error)) return false;
+    out->flight.plant = pf.params;
+  }
   out->scenario.short_run = a.short_run;
   out->scenario.pitch_deg = a.pitch_deg;
   out->scenario.tether_attach_z = a.tether_z;

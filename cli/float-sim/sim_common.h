@@ -21,6 +21,7 @@ bool LoadSimInputs(std::string* model_path, std::string* params_path, ModelFile*
 
 struct FlightSetupArgs {
   std::string model, params, backend = "fast";
+  std::string plant;  // plant file ("" = the nominal plant with the vehicle's mass and inertia)
   uint64_t seed = 1;
   bool short_run = false;
   double pitch_deg = 12.0, tether_z = -0.02;
@@ -28,7 +29,7 @@ struct FlightSetupArgs {
 void AddFlightSetupOptions(CLI::App* c, FlightSetupArgs* a);
 
 struct FlightSetup {
-  std::string model_path, params_path;
+  std::string model_path, params_path, plant_path;
   ModelFile model;
   VehicleParams params;
   sim::ScenarioOptions scenario;

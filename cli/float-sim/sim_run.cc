@@ -39,7 +39,8 @@ int Run(const RunArgs& a) {
     std::vector<std::string> comments = {
         "float-sim flight log: scenario " + r.scenario + ", controller " + r.controller +
             ", allocator " + r.allocator + ", seed " + std::to_string(a.setup.seed),
-        "model " + su.model_path + ", vehicle " + su.params_path,
+        "model " + su.model_path + ", vehicle " + su.params_path +
+            (su.plant_path.empty() ? std::string() : ", plant " + su.plant_path),
         "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; truth state (not the estimate)"};
     if (!WriteFileAtomically(a.log, FormatCsv(r.log, comments), &error)) return Fail(cmd, error);
   }

@@ -81,14 +81,19 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
 
   // Plant.
   PlantParams pp;
-  pp.body.mass = params.mass_kg;
-  pp.body.inertia = params.inertia;
-  pp.gravity = params.gravity;
+  if (opt.plant) {
+    pp = *opt.plant;
+  } else {
+    pp.body.mass = params.mass_kg;
+    pp.body.inertia = params.inertia;
+    pp.gravity = params.gravity;
+  }
   pp.aero.z_upper_m = model.z_upper_m;
   pp.aero.z_lower_m = model.z_lower_m;
   if (sc.plant) sc.plant(&pp);
   if (opt.plant_override) opt.plant_override(&pp);
   TruthPlant plant(pp);
+  if (!plant.ok(error)) return false;
   if (sc.attach) sc.attach(&plant);
 
   ControlReference ref;

@@ -14,6 +14,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "runtime/control/flight_controller.h"
@@ -38,6 +39,10 @@ struct FlightOptions {
   bool deterministic_allocator = true;
   EstimatorParams estimator;
   AllocatorFactory allocator;  // empty: DefaultAllocatorFactory("fast")
+  // The truth plant (a plant file, sim/plant/plant_file.h); empty: the nominal plant with the
+  // vehicle parameters' mass and inertia. The scenario's world changes (table, payload,
+  // mismatch) apply on top of either, then plant_override.
+  std::optional<PlantParams> plant;
   std::function<void(PlantParams*)> plant_override;  // tests: e.g. switch effects off
 };
 

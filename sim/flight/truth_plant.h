@@ -2,21 +2,30 @@
 // The truth plant of the flight simulator, deliberately richer than any identified model:
 //  - aerodynamics: sim/aero FloatAero, the same implementation the bench simulator
 //    (float-ident simulate-bench) measures, so the identified model approximates it;
-//  - actuators: first-order motor lag, servo slew-rate limit plus first-order servo lag;
+//    or an identified model file (PlantParams::aero_model), as a user's simulation of a real
+//    vehicle has only that;
+//  - actuators: first-order lag per motor, slew-rate limit plus first-order lag per servo;
 //  - battery: open-circuit voltage falling with charge drawn, internal-resistance sag with
 //    load; rotor thrust scales with (V / V_start)^exponent (1 at the start of the flight);
 //  - slowly varying per-rotor actuator mismatch (multiplicative gain, scenario-defined);
+//  - a constant thrust gain per rotor (rotor_gain), on top of the drifting mismatch;
 //  - ground effect per rotor from its height above the highest surface below it (floor and
-//    table tops), Cheeseman-Bennett T_IGE/T = 1 / (1 - (R/4h)^2), held at h >= R/2;
-//  - body drag (linear in velocity and rate);
+//    table tops): none, Cheeseman-Bennett T_IGE/T = 1 / (1 - (R/4h)^2) held at h >= R/2, or
+//    a table of gain against h/R per rotor (linear between nodes, 1 above the last);
+//  - body drag per body axis against the airspeed (velocity minus the wind), linear and
+//    quadratic, and angular drag linear in the body rates;
+//  - a centre of mass offset from the point the aerodynamic wrench is given about (the
+//    vehicle parameters' centre of mass): the torque about the true CoM is tau - c x F;
 //  - a payload that attaches at a given time (mass, body offset, own inertia): total mass in
 //    translation, the payload's gravity torque about the vehicle CoM, inertia by parallel axes
 //    (the coupling terms of the CoM shift are neglected: a few cm for at most 10% of the mass);
 //  - attachments (tether, drawer) evaluated at every RK4 stage.
 #include <array>
 #include <memory>
+#include <string>
 #include <vector>
 
+#include "runtime/model/model_file.h"
 #include "runtime/model/wrench_model.h"
 #include "sim/aero/float_aero.h"
 #include "sim/flight/environment.h"
@@ -47,27 +56,71 @@ struct PayloadParams {
   Mat3 inertia = Mat3::Zero();           // about its own centre
 };
 
+enum class GroundEffectLaw { kNone, kCheesemanBennett, kTable };
+
+struct GroundEffectParams {
+  GroundEffectLaw law = GroundEffectLaw::kCheesemanBennett;
+  double rotor_radius_m = 0.12;
+  std::vector<double> h_over_r;              // table nodes, increasing
+  std::array<std::vector<double>, 2> gain;   // per rotor (upper, lower), one per node
+  // Thrust gain of rotor i (0 upper, 1 lower) at height h (m) above the surface below it.
+  double Gain(int rotor, double h) const;
+};
+
+struct DragParams {  // body axes, against the airspeed
+  Vec3 linear = Vec3::Constant(0.25);      // N per m/s
+  Vec3 quadratic = Vec3::Zero();           // N per (m/s)^2
+  Vec3 angular = Vec3::Constant(0.003);    // N*m per rad/s
+};
+
+// The defaults are the nominal plant, data/plant.json (tests/plant_file_test.cc holds them equal).
 struct PlantParams {
-  AeroParams aero;
-  MassProperties body;  // vehicle without payload
+  AeroParams aero;  // aero.rotor_gain is the plant file's "rotor_gain"
+  std::shared_ptr<const ModelFile> aero_model;  // set: the aerodynamics are this model file's
+  MassProperties body{1.85, Vec3(0.021, 0.019, 0.016).asDiagonal()};  // without payload
+  Vec3 cg_offset = Vec3::Zero();  // body frame, from the point the wrench is given about, m
   double gravity = 9.81;
-  double motor_tau_s = 0.035;
+  std::array<double, 2> motor_tau_s = {0.035, 0.035};
+  std::array<double, 4> servo_tau_s = {0.02, 0.02, 0.02, 0.02};  // theta1 theta2 delta1 delta2
   double servo_rate_dps = 250.0;
-  double servo_tau_s = 0.02;
-  double drag_linear = 0.25;   // N per m/s
-  double drag_angular = 0.003; // N*m per rad/s
+  DragParams drag;
+  Vec3 wind = Vec3::Zero();  // world frame, m/s
   BatteryParams battery;
   bool battery_sag = true;
   MismatchParams mismatch;
-  bool ground_effect = true;
-  double rotor_radius_m = 0.12;
+  GroundEffectParams ground_effect;
   std::vector<Surface> surfaces;
   PayloadParams payload;
+};
+
+// The aerodynamic wrench of the plant (built-in truth or model file) at actuator positions u
+// with per-rotor thrust gains; what the truth plant and the flight replay both evaluate.
+// Model-file aerodynamics have no per-rotor thrust: a gain g on rotor i is applied as the
+// throttle sqrt(g) * eta_i (exact for thrust quadratic in throttle, which the truth nearly is).
+class PlantAero {
+ public:
+  explicit PlantAero(const PlantParams& p);
+  bool ok() const { return ok_; }
+  const std::string& error() const { return error_; }
+  // aux: vbat, h_upper, h_lower (what a model file may name); units: rotor thrusts or nullptr.
+  void Wrench(const Vec6& u, const std::array<double, 2>& gain, const double aux[3], Vec6* w,
+              std::array<UnitForces, 2>* units = nullptr);
+
+ private:
+  FloatAero aero_;
+  std::shared_ptr<const ModelFile> model_;
+  WrenchModel wm_;
+  std::vector<int> aux_map_;  // model auxiliary i <- aux[aux_map_[i]]
+  bool ok_ = true;
+  std::string error_;
 };
 
 class TruthPlant {
  public:
   explicit TruthPlant(const PlantParams& p);
+  // False (with the reason) when the plant cannot fly, e.g. a model file naming a channel the
+  // simulator does not measure.
+  bool ok(std::string* error) const;
   void AddAttachment(std::unique_ptr<Attachment> a) { attachments_.push_back(std::move(a)); }
   const std::vector<std::unique_ptr<Attachment>>& attachments() const { return attachments_; }
 
@@ -88,13 +141,14 @@ class TruthPlant {
  private:
   void UpdateBattery(double dt);
   PlantParams p_;
-  FloatAero aero_;
+  PlantAero aero_;
   std::vector<std::unique_ptr<Attachment>> attachments_;
   BodyState s_;
   Vec6 u_act_ = Vec6::Zero(), w_ = Vec6::Zero();
   MassProperties mp_;
   double vbat_ = 0, v_start_ = 0, ah_used_ = 0;
   std::array<double, 2> h_ = {0, 0};
+  std::array<double, 2> gain_ = {1, 1};  // per-rotor thrust gain of the last step
   bool attached_ = false;
 };
 

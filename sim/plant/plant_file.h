@@ -1,0 +1,38 @@
+#pragma once
+// The plant file (DESIGN.md "Plant file"): the flight simulator's truth as data.
+//   {"format": "float-plant", "version": 1, "aero": {"source": "builtin"} | {"source": "model",
+//    "file": "model.json"}, "mass_kg", "inertia_kgm2", "cg_offset_m", "rotor_gain",
+//    "motor_tau_s", "servo_tau_s", "servo_rate_dps", "drag": {"linear", "quadratic", "angular"},
+//    "ground_effect": {"law", "h_over_r", "gain", "rotor_radius_m"}, "wind_mps", "battery": {...},
+//    "gravity_mps2", "comment", "provenance"}
+// A key left out takes the nominal value (data/plant.json, the PlantParams defaults); an unknown
+// key is refused. Errors name file:line:column of the offending value. "ground_effect.gain" is
+// one array (both rotors) or two ([upper, lower]); a "model" aero file is resolved against the
+// plant file's folder. The battery object: "v_full_v", "v_drop_per_ah", "r_internal_ohm",
+// "power_w_per_n15", "power_base_w", "thrust_exponent", "sag" (true: thrust follows the voltage).
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "sim/flight/truth_plant.h"
+
+namespace flt::sim {
+
+constexpr const char* kPlantFormat = "float-plant";
+constexpr int kPlantVersion = 1;
+
+struct PlantFile {
+  PlantParams params;
+  std::string aero_file;  // as written in the file ("" for builtin)
+  std::string comment;
+  nlohmann::json provenance;  // free-form, kept as read
+};
+
+// Parses the text only (a "model" aero file is named, not loaded).
+bool ParsePlantFile(std::string_view text, const std::string& source, PlantFile* out, std::string* error);
+// Reads, parses and loads the aero model file when there is one.
+bool LoadPlantFile(const std::string& path, PlantFile* out, std::string* error);
+// Every key, in the contract's order (the writer of float-ident diagnose-flight -o).
+std::string PlantFileJson(const PlantFile& f);
+
+}  // namespace flt::sim
