@@ -243,7 +243,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   // Base: the model's own terms, re-fitted (a constant if it has none and is not odd).
   Eigen::MatrixXd B(n, 0);
   for (const auto& t : p.model) B = HCat(B, TermColumn(p, t.factors));
-  if (B.cols() == 0 && p.odd < 0) B = Eigen::MatrixXd::Ones(n, 1);
+  if (B.cols() == 0 && p.odd < 0 && p.intercept) B = Eigen::MatrixXd::Ones(n, 1);
   Eigen::MatrixXd Pr(n, 0);
   for (const auto& q : p.pruned) Pr = HCat(Pr, TermColumn(p, q));
   // Control: all input monomials up to control_degree (fewer if the rows cannot carry them).
@@ -300,7 +300,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     for (size_t k = 0; k < sc.size() && checked < 5; ++k) {
       const Score& s = sc[k];
       if (s.p >= thr) break;
-      if (s.effect < opt.min_effect * noise) continue;
+      if (s.effect < opt.min_effect * noise || s.effect < opt.min_effect_abs) continue;
       ++checked;
       after = BlockedCv(HCat(Din, hcol[s.h]), p.y, opt.folds);
       if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
@@ -442,7 +442,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       }
     terms.push_back({f, c});
   };
-  if (p.model.empty() && p.odd < 0) add({}, coef[col++]);
+  if (p.model.empty() && p.odd < 0 && p.intercept) add({}, coef[col++]);
   for (const auto& t : p.model) add(t.factors, coef[col++]);
   for (int a : accepted) {
     const double c = coef[col++];

@@ -33,6 +33,7 @@ struct Options {
   bool bonferroni = true;          // false: alpha per test (only for baselines; no guarantee)
   int folds = 5;
   double min_effect = 0.2;         // effect RMS / noise
+  double min_effect_abs = 0;       // and at least this, in the response's unit (what matters physically)
   double min_heldout_gain = 0.01;  // relative held-out RMSE decrease
   int max_findings = 4;
   int control_degree = 3;

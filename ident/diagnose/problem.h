@@ -42,6 +42,9 @@ struct Problem {
   int odd = -1;                    // model odd in this input: evaluated as sign(x)*P(|x|)
   std::vector<int> line;           // source line of each row (messages), may be empty
   double noise_sd = std::numeric_limits<double>::quiet_NaN();  // known sensor noise, if any
+  // The base gets a constant when the model has no terms. Off for responses whose constant is
+  // itself a physical hypothesis (a flight residual: a centre-of-mass torque, a mass error).
+  bool intercept = true;
 
   int index_of_name(const std::string& name) const;  // column index or -1
 };

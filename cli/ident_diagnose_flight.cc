@@ -1,0 +1,163 @@
+// float-ident diagnose-flight: what the simulation (plant file + model) gets wrong on a flight
+// log, the cause by name, the extended plant file, and the gain (held out, and flown again).
+#include <cstdio>
+#include <filesystem>
+
+#include "cli/commands.h"
+#include "ident/diagnose/flight_adapter.h"
+#include "ident/diagnose/flight_again.h"
+#include "ident/report/flight_diagnosis_report.h"
+#include "ident/report/flight_report.h"
+#include "runtime/control/vehicle_params.h"
+#include "runtime/io/atomic_file.h"
+#include "sim/plant/plant_file.h"
+
+namespace flt::cli {
+
+// data/<name> in the working directory, or "" (give the file).
+static std::string DefaultDataFileForIdent(const std::string& name) {
+  std::error_code ec;
+  return std::filesystem::exists("data/" + name, ec) ? "data/" + name : "";
+}
+
+static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
+  auto* cmd = app.add_subcommand("diagnose-flight", "Find what the simulation gets wrong on a flight, name the cause, extend the plant file");
+  cmd->footer(
+      "Replays the logged actuator commands through the plant's actuator dynamics and aerodynamics at the\n"
+      "logged states and compares the predicted wrench with the measured one (from the logged velocities,\n"
+      "rates, mass and inertia), per body axis. The residual is attributed with the bench diagnosis engine\n"
+      "to physical effects (ground-effect gain against h/R per rotor, drag linear and quadratic in airspeed,\n"
+      "a centre-of-mass offset, a per-rotor thrust gain, motor and servo lag, the mass), each with its size\n"
+      "and standard error, or nothing. Only what a vehicle logs is read (never wt_*, act_*, payload_kg).\n"
+      "Held out: alternate 1 s blocks. With a float-sim log (or --scenario/--controller) the scenario is\n"
+      "flown again with the nominal and the extended plant and compared with the measured log.\n"
+      "Example:\n"
+      "  float-sim run table-overflight --plant data/plant-suckdown.json --log flight.csv\n"
+      "  float-ident diagnose-flight flight.csv --model data/model.json --plant data/plant.json \\\n"
+      "      --json findings.json -o plant.extended.json --report flight-diagnosis.html\n"
+      "  float-sim run table-overflight --plant plant.extended.json");
+  struct Args {
+    std::string log, model, plant, params, json_out, plant_out, report;
+    std::string scenario, controller;
+    uint64_t seed = 0;
+    bool no_fly = false;
+    diagnose::FlightDiagnoseOptions opt;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("log", a->log, "flight log (CSV, float-sim run --log columns)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--model", a->model, "the wrench model the vehicle flies with (the scenario is flown again with it)")->required();
+  cmd->add_option("--plant", a->plant, "plant file the simulation uses (default: data/plant.json)");
+  cmd->add_option("--params", a->params, "vehicle parameters for flying again (default: data/vehicle.json)");
+  cmd->add_option("--json", a->json_out, "write the findings here (DESIGN.md contract)");
+  cmd->add_option("-o,--output", a->plant_out, "write the extended plant file here");
+  cmd->add_option("--report", a->report, "write the HTML report here");
+  cmd->add_option("--scenario", a->scenario, "scenario to fly again (default: from the log's comment)");
+  cmd->add_option("--controller", a->controller, "controller to fly again with (default: from the log's comment)");
+  cmd->add_option("--seed", a->seed, "seed to fly again with (default: from the log's comment)");
+  cmd->add_flag("--no-fly", a->no_fly, "do not fly the scenario again");
+  cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the flight")->capture_default_str();
+  cmd->add_option("--min-force", a->opt.min_force_n, "smallest effect worth a finding on a force axis, N RMS")->capture_default_str();
+  cmd->add_option("--min-torque", a->opt.min_torque_nm, "smallest effect worth a finding on a torque axis, N*m RMS")->capture_default_str();
+  cmd->callback([a, status]() {
+    const std::string c = "diagnose-flight";
+    std::string err, text;
+    CsvTable log;
+    if (!ReadWholeFile(a->log, &text, &err) || !ParseCsv(text, a->log, report::FlightColumnSpec, &log, &err)) {
+      *status = Fail(c, err);
+      return;
+    }
+    // Truth-only columns are dropped before anything reads the log.
+    for (int i = static_cast<int>(log.names.size()) - 1; i >= 0; --i) {
+      const std::string& n = log.names[i];
+      if (n.rfind("wt_", 0) == 0 || n.rfind("act_", 0) == 0 || n == "payload_kg") {
+        log.names.erase(log.names.begin() + i);
+        log.cols.erase(log.cols.begin() + i);
+      }
+    }
+    ModelFile model;
+    if (!LoadModelFile(a->model, &model, &err)) {
+      *status = Fail(c, err);
+      return;
+    }
+    std::string plant_path = a->plant.empty() ? DefaultDataFileForIdent("plant.json") : a->plant;
+    if (plant_path.empty()) {
+      *status = Fail(c, "no plant file given and data/plant.json not found (use --plant FILE)");
+      return;
+    }
+    sim::PlantFile plant;
+    if (!sim::LoadPlantFile(plant_path, &plant, &err)) {
+      *status = Fail(c, err);
+      return;
+    }
+    plant.params.aero.z_upper_m = model.z_upper_m;  // as float-sim flies it
+    plant.params.aero.z_lower_m = model.z_lower_m;
+    diagnose::FlightDiagnosis d;
+    if (!diagnose::DiagnoseFlight(log, plant.params, a->opt, &d, &err)) {
+      *status = Fail(c, err);
+      return;
+    }
+    std::printf("%s", diagnose::FormatFlightDiagnosis(d).c_str());
+    diagnose::FlownAgain again;
+    bool flown = false;
+    diagnose::FlightIdentity id;
+    const bool known = diagnose::FlightIdentityFromLog(log, &id);
+    if (!a->scenario.empty()) id.scenario = a->scenario;
+    if (!a->controller.empty()) id.controller = a->controller;
+    if (a->seed) id.seed = a->seed;
+    if (!a->no_fly && (known || (!id.scenario.empty() && !id.controller.empty()))) {
+      const std::string params_path = a->params.empty() ? DefaultDataFileForIdent("vehicle.json") : a->params;
+      VehicleParams vp;
+      if (!LoadVehicleParams(params_path, &vp, &err) ||
+          !diagnose::FlyAgain(log, id, model, vp, plant.params, d.extended, &again, &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+      flown = true;
+      std::printf("flown again (%s, %s, seed %llu): position trace RMS vs measured %.1f mm (nominal) -> %.1f mm (extended)\n",
+                  id.scenario.c_str(), id.controller.c_str(), static_cast<unsigned long long>(id.seed), again.trace_rmse_before_mm,
+                  again.trace_rmse_after_mm);
+      for (const auto& [k, v] : again.measured)
+        std::printf("  %-22s measured %9.3f  nominal %9.3f  extended %9.3f\n", k.c_str(), v,
+                    again.before.count(k) ? again.before.at(k) : NAN, again.after.count(k) ? again.after.at(k) : NAN);
+    }
+    nlohmann::json j = diagnose::FlightFindingsJson(d);
+    j["log"] = a->log;
+    j["plant"] = plant_path;
+    j["model"] = a->model;
+    if (flown) {
+      j["flown_again"] = {{"scenario", id.scenario}, {"controller", id.controller}, {"seed", id.seed},
+                          {"trace_rmse_before_mm", again.trace_rmse_before_mm}, {"trace_rmse_after_mm", again.trace_rmse_after_mm},
+                          {"measured", again.measured}, {"nominal", again.before}, {"extended", again.after}};
+    }
+    if (!a->json_out.empty() && !WriteFileAtomically(a->json_out, j.dump(2) + "\n", &err)) {
+      *status = Fail(c, err);
+      return;
+    }
+    if (!a->plant_out.empty()) {
+      sim::PlantFile ext = plant;
+      ext.params = d.extended;
+      ext.params.aero_model = plant.params.aero_model;
+      std::string what;
+      for (const auto& f : d.findings) what += (what.empty() ? "" : "; ") + f.axis + ": " + f.param + " " + std::to_string(f.value);
+      ext.comment = "extended by float-ident diagnose-flight from " + a->log + " on " + plant_path +
+                    (what.empty() ? " (no finding: unchanged)" : ": " + what);
+      ext.provenance = {{"log", a->log}, {"plant", plant_path}, {"model", a->model}};
+      if (!WriteFileAtomically(a->plant_out, sim::PlantFileJson(ext), &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+    }
+    if (!a->report.empty()) {
+      std::string html;
+      if (!report::FlightDiagnosisReport(d, flown ? &again : nullptr, a->log, report::GnuplotOptions{}, &html, &err) ||
+          !WriteFileAtomically(a->report, html, &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+    }
+    *status = 0;
+  });
+}
+FLT_REGISTER_COMMAND(AddDiagnoseFlightCommand);
+
+}  // namespace flt::cli

@@ -1,0 +1,532 @@
+#include "ident/diagnose/flight_adapter.h"
+
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "ident/diagnose/stats.h"
+
+namespace flt::diagnose {
+namespace {
+
+const char* kAxis[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+const char* kXyz[3] = {"x", "y", "z"};
+const char* kRotor[2] = {"upper", "lower"};
+const char* kAct[6] = {"eta1", "eta2", "theta1", "theta2", "delta1", "delta2"};
+
+std::string Fmt(double v, const char* f = "%.4g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+// One plant parameter a flight can reveal: its sensitivity (n x 6) and how to apply a change.
+struct Param {
+  std::string id, cause, law, unit, var, var_unit;
+  std::vector<std::string> keys;
+  Eigen::MatrixXd S;
+  Eigen::VectorXd x;  // the named variable (evidence, cause key)
+  std::function<void(sim::PlantParams*, double)> apply;
+};
+
+// GE table nodes (h/R) an extension writes.
+const std::vector<double> kNodes = {0.5, 0.6, 0.75, 0.9, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 12.0};
+
+void ToTable(sim::GroundEffectParams* g) {
+  if (g->law == sim::GroundEffectLaw::kTable) return;
+  sim::GroundEffectParams t = *g;
+  t.law = sim::GroundEffectLaw::kTable;
+  t.h_over_r = kNodes;
+  for (int i = 0; i < 2; ++i) {
+    t.gain[i].clear();
+    for (double x : kNodes) t.gain[i].push_back(g->Gain(i, x * g->rotor_radius_m));
+  }
+  *g = t;
+}
+
+Eigen::VectorXd Col(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()); }
+
+std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, const FlightReplay& r, std::string* error) {
+  std::vector<Param> ps;
+  const int n = r.n;
+  auto zero = [&] { return Eigen::MatrixXd::Zero(n, 6).eval(); };
+  // Per-rotor constant gain and ground-effect shapes.
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::MatrixXd dG = r.rotor_dgain.middleCols(6 * i, 6);
+    Param g;
+    g.id = std::string("rotor_gain:") + kRotor[i];
+    g.cause = std::string("the ") + kRotor[i] + " rotor gives a different thrust than the plant says (a constant gain)";
+    g.law = std::string("T_") + kRotor[i] + " = (rotor_gain + c) * T";
+    g.unit = "1";
+    g.keys = {"rotor_gain"};
+    g.var = std::string("u_") + kAct[i];
+    g.var_unit = "1";
+    g.S = dG;
+    const int ci = log.find(g.var);
+    g.x = Eigen::VectorXd(n);
+    for (int k = 0; k < n; ++k) g.x[k] = log.cols[ci][k];
+    g.apply = [i](sim::PlantParams* q, double c) { q->aero.rotor_gain[i] += c; };
+    ps.push_back(g);
+    const double rg = p.aero.rotor_gain[i];
+    struct Shape {
+      std::string name, law;
+      std::function<double(double)> f;
+    };
+    std::vector<Shape> shapes;
+    for (double s : {0.5, 1.0, 2.0})
+      shapes.push_back({"exp" + Fmt(s), "gain(h/R) += c * exp(-(h/R)/" + Fmt(s) + ")", [s](double x) { return std::exp(-x / s); }});
+    shapes.push_back({"cheeseman-bennett", "gain(h/R) += c * (1/(1 - (1/(4 h/R))^2) - 1)", [](double x) {
+                        const double k = 1.0 / (4 * std::max(x, 0.5));
+                        return 1.0 / (1.0 - k * k) - 1.0;
+                      }});
+    // Ground-effect shapes only when the rotor came within 3 radii of a surface.
+    double hmin = 1e9;
+    for (double x : r.h_over_r[i]) hmin = std::min(hmin, x);
+    if (hmin > 3.0) shapes.clear();
+    for (const Shape& sh : shapes) {
+      Param q;
+      q.id = std::string("ground_effect:") + kRotor[i] + ":" + sh.name;
+      q.cause = std::string("the ground effect on the ") + kRotor[i] + " rotor is not the plant's law: its thrust gain changes with its height over the surface below";
+      q.law = sh.law + " (" + kRotor[i] + " rotor)";
+      q.unit = "1";
+      q.keys = {"ground_effect"};
+      q.var = std::string("h_") + kRotor[i] + "/R";
+      q.var_unit = "1";
+      q.S = zero();
+      q.x = Col(r.h_over_r[i]);
+      for (int k = 0; k < n; ++k) q.S.row(k) = dG.row(k) * (rg * sh.f(r.h_over_r[i][k]) / std::max(r.ge_nominal[i][k], 1e-6));
+      const auto f = sh.f;
+      q.apply = [i, f](sim::PlantParams* pp, double c) {
+        ToTable(&pp->ground_effect);
+        for (size_t j = 0; j < pp->ground_effect.h_over_r.size(); ++j)
+          pp->ground_effect.gain[i][j] = std::max(0.0, pp->ground_effect.gain[i][j] + c * f(pp->ground_effect.h_over_r[j]));
+      };
+      ps.push_back(q);
+    }
+  }
+  // Drag per body axis.
+  for (int j = 0; j < 3; ++j) {
+    Param lin, quad, ang;
+    lin.id = std::string("drag.linear[") + std::to_string(j) + "]";
+    lin.cause = std::string("drag along body ") + kXyz[j] + " is not the plant's (linear in airspeed)";
+    lin.law = std::string("F_") + kXyz[j] + " = -c * v_" + kXyz[j];
+    lin.unit = "N/(m/s)";
+    quad = lin;
+    quad.id = std::string("drag.quadratic[") + std::to_string(j) + "]";
+    quad.cause = std::string("drag along body ") + kXyz[j] + " is not the plant's (quadratic in airspeed)";
+    quad.law = std::string("F_") + kXyz[j] + " = -c * |v_" + kXyz[j] + "| v_" + kXyz[j];
+    quad.unit = "N/(m/s)^2";
+    lin.keys = quad.keys = {"drag"};
+    lin.var = quad.var = std::string("airspeed_") + kXyz[j];
+    lin.var_unit = quad.var_unit = "m/s";
+    lin.S = quad.S = zero();
+    lin.x = quad.x = r.airspeed_body.col(j);
+    for (int k = 0; k < n; ++k) {
+      const double v = r.airspeed_body(k, j);
+      lin.S(k, j) = -v;
+      quad.S(k, j) = -std::abs(v) * v;
+    }
+    lin.apply = [j](sim::PlantParams* q, double c) { q->drag.linear[j] = std::max(0.0, q->drag.linear[j] + c); };
+    quad.apply = [j](sim::PlantParams* q, double c) { q->drag.quadratic[j] = std::max(0.0, q->drag.quadratic[j] + c); };
+    ang.id = std::string("drag.angular[") + std::to_string(j) + "]";
+    ang.cause = std::string("rotational damping about body ") + kXyz[j] + " is not the plant's";
+    ang.law = std::string("T_") + kXyz[j] + " = -c * w_" + kXyz[j];
+    ang.unit = "N*m/(rad/s)";
+    ang.keys = {"drag"};
+    ang.var = std::string("w") + kXyz[j];
+    ang.var_unit = "rad/s";
+    ang.S = zero();
+    ang.x = r.rates.col(j);
+    for (int k = 0; k < n; ++k) ang.S(k, 3 + j) = -r.rates(k, j);
+    ang.apply = [j](sim::PlantParams* q, double c) { q->drag.angular[j] = std::max(0.0, q->drag.angular[j] + c); };
+    ps.push_back(lin);
+    ps.push_back(quad);
+    ps.push_back(ang);
+  }
+  // Centre-of-mass offset.
+  for (int j = 0; j < 3; ++j) {
+    Param c;
+    c.id = std::string("cg_offset_m[") + std::to_string(j) + "]";
+    c.cause = std::string("the centre of mass is offset along body ") + kXyz[j] + " from where the plant has it: the rotor forces make a torque about it";
+    c.law = std::string("tau = -c e_") + kXyz[j] + " x F";
+    c.unit = "m";
+    c.keys = {"cg_offset_m"};
+    c.var = "F_aero_z";
+    c.var_unit = "N";
+    c.S = zero();
+    c.x = r.aero_force.col(2);
+    for (int k = 0; k < n; ++k) {
+      sim::Vec3 e = sim::Vec3::Zero();
+      e[j] = 1;
+      const sim::Vec3 F = r.aero_force.row(k).transpose();
+      c.S.row(k).tail<3>() = (-e.cross(F)).transpose();
+    }
+    c.apply = [j](sim::PlantParams* q, double v) { q->cg_offset[j] += v; };
+    ps.push_back(c);
+  }
+  {
+    Param m;
+    m.id = "mass_kg";
+    m.cause = "the vehicle's mass is not the plant's";
+    m.law = "F = (m + c) (a + g)";
+    m.unit = "kg";
+    m.keys = {"mass_kg"};
+    m.var = "accel_z";
+    m.var_unit = "m/s^2";
+    m.S = zero();
+    m.S.leftCols(3) = -r.accel_g_body;
+    m.x = r.accel_g_body.col(2);
+    m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(0.05, q->body.mass + c); };
+    ps.push_back(m);
+  }
+  // Actuator lag: secant sensitivity of the replay to each time constant.
+  for (int a = 0; a < 6; ++a) {
+    sim::PlantParams q = p;
+    double* tau = a < 2 ? &q.motor_tau_s[a] : &q.servo_tau_s[a - 2];
+    const double d = 0.5 * *tau;
+    *tau += d;
+    FlightReplay r2;
+    if (!ReplayFlight(log, q, &r2, error)) return {};
+    Param l;
+    l.id = std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]";
+    l.cause = std::string("the ") + (a < 2 ? "motor of " : "servo of ") + kAct[a] + " responds with another lag than the plant's";
+    l.law = std::string("first-order lag, tau_") + kAct[a] + " + c";
+    l.unit = "s";
+    l.keys = {a < 2 ? "motor_tau_s" : "servo_tau_s"};
+    l.var = std::string("rate_u_") + kAct[a];
+    l.var_unit = a < 2 ? "1/s" : "deg/s";
+    l.S = (r2.predicted - r.predicted) / d;
+    l.x = r.act_rate.col(a);
+    l.apply = [a](sim::PlantParams* pp, double c) {
+      double* t = a < 2 ? &pp->motor_tau_s[a] : &pp->servo_tau_s[a - 2];
+      *t = std::max(1e-3, *t + c);
+    };
+    ps.push_back(l);
+  }
+  // Conditions without a plant key: the residual drifts with time or follows the battery.
+  auto centred = [&](const std::vector<double>& v) {
+    Eigen::VectorXd c = Col(v);
+    return (c.array() - c.mean()).matrix().eval();
+  };
+  std::vector<std::pair<std::string, Eigen::VectorXd>> conds = {{"t", centred(r.t)}};
+  if (log.find("vbat") >= 0) conds.push_back({"vbat", centred(r.vbat)});
+  for (const auto& [name, v] : conds) {
+    for (int ax = 0; ax < 6; ++ax) {
+      Param g;
+      g.id = "condition:" + name + ":" + kAxis[ax];
+      g.cause = std::string("the residual ") + kAxis[ax] + " follows " + name + " (no plant key models this)";
+      g.law = std::string(kAxis[ax]) + " += c * (" + name + " - mean)";
+      g.unit = ax < 3 ? "N per unit" : "N*m per unit";
+      g.var = name;
+      g.var_unit = name == "t" ? "s" : "V";
+      g.S = zero();
+      g.S.col(ax) = v;
+      g.x = v.array() + (name == "t" ? Col(r.t).mean() : Col(r.vbat).mean());
+      ps.push_back(g);
+    }
+  }
+  return ps;
+}
+
+// Roles: a "# roles: a=response, b=condition" comment marks channels; responses never enter.
+std::set<std::string> Responses(const CsvTable& log) {
+  std::set<std::string> out;
+  for (const auto& c : log.comments) {
+    const size_t at = c.find("roles:");
+    if (at == std::string::npos) continue;
+    std::string rest = c.substr(at + 6), item;
+    rest += ",";
+    for (char ch : rest) {
+      if (ch == ',') {
+        const size_t eq = item.find('=');
+        if (eq != std::string::npos) {
+          std::string k = item.substr(0, eq), v = item.substr(eq + 1);
+          auto trim = [](std::string s) {
+            while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+            while (!s.empty() && s.back() == ' ') s.pop_back();
+            return s;
+          };
+          if (trim(v) == "response") out.insert(trim(k));
+        }
+        item.clear();
+      } else {
+        item += ch;
+      }
+    }
+  }
+  return out;
+}
+
+std::string Manoeuvre(const std::string& a, const std::string& b) {
+  auto has = [&](const char* k) { return a.find(k) != std::string::npos || b.find(k) != std::string::npos; };
+  if (has("ground_effect") && a.find("ground_effect") != std::string::npos && b.find("ground_effect") != std::string::npos)
+    return "both rotors reach the surface together in this flight; fly over the obstacle at two or more heights (and "
+           "with only the lower rotor over its edge) so that the rotors' heights over the surface change separately";
+  if (has("ground_effect") && has("rotor_gain"))
+    return "fly the same manoeuvre away from any surface (the gain stays) and over it (the ground effect appears)";
+  if (has("mass_kg") && has("rotor_gain"))
+    return "a hover cannot tell mass from thrust: fly vertical steps (climb and descent accelerations of 1 m/s^2 or more)";
+  if (has("drag") && has("condition:t"))
+    return "fly the same path at two speeds, in both directions, early and late in the flight";
+  if (has("cg_offset") && has("drag"))
+    return "hover still (no airspeed) and then fly at constant speed along the axis";
+  if (has("tau"))
+    return "command steps of the actuator in question at hover (a lag shows in the response to fast commands only)";
+  return "fly a manoeuvre in which " + a + " and " + b + " change independently";
+}
+
+double Rms(const Eigen::VectorXd& v) { return v.size() ? std::sqrt(v.squaredNorm() / v.size()) : 0.0; }
+
+void HeldoutRmse(const FlightReplay& r, const std::vector<bool>& mask, double out[6]) {
+  for (int a = 0; a < 6; ++a) {
+    double s = 0;
+    int m = 0;
+    for (int k = 0; k < r.n; ++k)
+      if (mask[k]) s += r.residual(k, a) * r.residual(k, a), ++m;
+    out[a] = m ? std::sqrt(s / m) : 0.0;
+  }
+}
+
+// Moving average over w rows (centred).
+Eigen::VectorXd Smooth(const Eigen::VectorXd& v, int w) {
+  const int n = static_cast<int>(v.size());
+  Eigen::VectorXd o(n);
+  for (int k = 0; k < n; ++k) {
+    const int a = std::max(0, k - w / 2), b = std::min(n, k + w / 2 + 1);
+    o[k] = v.segment(a, b - a).mean();
+  }
+  return o;
+}
+
+}  // namespace
+
+bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
+                    FlightDiagnosis* out, std::string* error) {
+  FlightDiagnosis& d = *out;
+  d = FlightDiagnosis{};
+  if (!ReplayFlight(log, plant, &d.before, error)) return false;
+  const FlightReplay& r = d.before;
+  const int n = r.n;
+  d.heldout.resize(n);
+  const double t0 = r.t.front();
+  for (int k = 0; k < n; ++k) d.heldout[k] = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s)) % 2 == 1;
+  std::vector<bool> used(n);
+  std::vector<int> train;
+  for (int k = 0; k < n; ++k) {
+    used[k] = r.t[k] - t0 >= opt.warmup_s;
+    if (!used[k]) d.heldout[k] = false;
+    if (used[k] && !d.heldout[k]) train.push_back(k);
+  }
+  std::vector<Param> ps = BuildParams(log, plant, r, error);
+  if (ps.empty()) return false;
+  const std::set<std::string> responses = Responses(log);
+  for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
+  const int nt = static_cast<int>(train.size());
+  // Per axis: the engine with the flight dictionary.
+  std::map<std::string, std::pair<double, double>> estimate;  // param -> (value, se), best per param
+  for (int ax = 0; ax < 6; ++ax) {
+    Problem pb;
+    pb.component = kAxis[ax];
+    pb.unit = ax < 3 ? "N" : "N*m";
+    pb.intercept = false;
+    pb.y.resize(nt);
+    for (int i = 0; i < nt; ++i) pb.y[i] = r.residual(train[i], ax);
+    std::map<std::string, int> var_col;
+    std::vector<Eigen::VectorXd> cols;
+    std::vector<int> hyp_param, hyp_col, hyp_var;
+    for (size_t q = 0; q < ps.size(); ++q) {
+      const Param& P = ps[q];
+      if (responses.count(P.var)) continue;
+      Eigen::VectorXd s(nt);
+      for (int i = 0; i < nt; ++i) s[i] = P.S(train[i], ax);
+      if (s.cwiseAbs().maxCoeff() < 1e-12) continue;
+      if (!var_col.count(P.var)) {
+        var_col[P.var] = static_cast<int>(pb.names.size());
+        pb.names.push_back(P.var);
+        pb.units.push_back(P.var_unit);
+        pb.words.push_back(P.var);
+        Eigen::VectorXd x(nt);
+        for (int i = 0; i < nt; ++i) x[i] = P.x[train[i]];
+        cols.push_back(x);
+      }
+      hyp_var.push_back(var_col[P.var]);
+      hyp_col.push_back(static_cast<int>(pb.names.size()));
+      pb.names.push_back("d" + std::string(kAxis[ax]) + "/d" + P.id);
+      pb.units.push_back(pb.unit + " per " + P.unit);
+      pb.words.push_back("sensitivity of " + std::string(kAxis[ax]) + " to " + P.id);
+      cols.push_back(s);
+      hyp_param.push_back(static_cast<int>(q));
+    }
+    if (hyp_param.empty()) continue;
+    pb.x.resize(nt, static_cast<int>(cols.size()));
+    for (size_t c = 0; c < cols.size(); ++c) pb.x.col(static_cast<int>(c)) = cols[c];
+    Options eo = opt.engine;
+    eo.alpha = opt.engine.alpha / 6;
+    eo.min_effect_abs = ax < 3 ? opt.min_force_n : opt.min_torque_nm;
+    eo.dictionary.order = false;
+    eo.dictionary.warmup_fractions.clear();
+    eo.dictionary.extensions = {[&](Problem* p, std::vector<Hypothesis>* hs, std::vector<DerivedColumn>*) {
+      for (size_t h = 0; h < hyp_param.size(); ++h) {
+        const Param& P = ps[hyp_param[h]];
+        Hypothesis y;
+        y.id = P.id;
+        y.family = Family::kCustom;
+        y.cause = P.cause;
+        y.form = P.law;
+        y.vars = {hyp_var[h]};
+        y.terms = {{{{hyp_col[h], 1}}, 1.0}};
+        hs->push_back(y);
+      }
+      (void)p;
+    }};
+    Diagnosis dg;
+    if (!Diagnose(pb, eo, &dg, error)) return false;
+    for (const auto& n2 : dg.notes) d.notes.push_back(std::string(kAxis[ax]) + ": " + n2);
+    if (dg.findings.empty()) continue;
+    // Standard errors from the joint fit of the accepted columns, with the residuals' lag-1
+    // autocorrelation widening them (n_eff = n (1 - rho) / (1 + rho)).
+    Eigen::MatrixXd X(nt, dg.findings.size());
+    std::vector<int> fparam;
+    for (size_t f = 0; f < dg.findings.size(); ++f) {
+      int q = -1;
+      for (size_t h = 0; h < hyp_param.size(); ++h)
+        if (ps[hyp_param[h]].id == dg.findings[f].hypothesis.id) q = static_cast<int>(h);
+      X.col(static_cast<int>(f)) = pb.x.col(hyp_col[q]);
+      fparam.push_back(hyp_param[q]);
+    }
+    const Eigen::VectorXd beta = SolveLeastSquares(X, pb.y);
+    const Eigen::VectorXd e = pb.y - X * beta;
+    double rho = 0;
+    for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
+    rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
+    const double s2 = e.squaredNorm() / std::max(nt - static_cast<int>(beta.size()), 1) * (1 + rho) / (1 - rho);
+    const Eigen::MatrixXd cov = s2 * (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
+    for (size_t f = 0; f < dg.findings.size(); ++f) {
+      const Param& P = ps[fparam[f]];
+      FlightFinding ff;
+      ff.axis = kAxis[ax];
+      ff.param = P.id;
+      ff.plant_keys = P.keys;
+      ff.cause = P.cause;
+      ff.law = P.law;
+      ff.unit = P.unit;
+      ff.value = beta[static_cast<int>(f)];
+      ff.se = std::sqrt(std::max(cov(f, f), 0.0));
+      ff.engine = dg.findings[f];
+      if (ff.engine.ambiguous && !ff.engine.alternatives.empty())
+        ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);
+      d.findings.push_back(ff);
+      if (!P.apply) continue;
+      auto it = estimate.find(P.id);
+      if (it == estimate.end() || ff.se < it->second.second) estimate[P.id] = {ff.value, ff.se};
+    }
+  }
+  // The extended plant: each parameter once (the estimate with the smallest standard error).
+  d.extended = plant;
+  for (const auto& [id, vs] : estimate)
+    for (const Param& P : ps)
+      if (P.id == id) P.apply(&d.extended, vs.first);
+  if (!ReplayFlight(log, d.extended, &d.after, error)) return false;
+  HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
+  HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);
+  std::vector<bool> row_mask(log.rows(), false);
+  for (int k = 0; k < n; ++k) row_mask[k] = d.heldout[k];
+  d.horizon_before_m = HorizonError(log, plant, opt.horizon_rows, 10, row_mask);
+  d.horizon_after_m = d.findings.empty() ? d.horizon_before_m : HorizonError(log, d.extended, opt.horizon_rows, 10, row_mask);
+  // L1: sigma estimates measured - (allocator-achieved wrench); compare with that, smoothed.
+  const int wa0 = log.find("wa_Fx");
+  for (int a = 0; a < 6; ++a) {
+    SigmaCheck& s = d.sigma[a];
+    if (wa0 < 0 || !std::isfinite(r.sigma(0, a))) {
+      s.agrees = true;
+      continue;
+    }
+    const int ci = log.find(std::string("wa_") + kAxis[a]);
+    if (ci < 0) continue;
+    Eigen::VectorXd dist(n);
+    for (int k = 0; k < n; ++k) dist[k] = r.measured(k, a) - log.cols[ci][k];
+    const Eigen::VectorXd ds = Smooth(dist, 50), ss = Smooth(r.sigma.col(a), 50);
+    s.sigma_mean = ss.mean();
+    s.residual_mean = ds.mean();
+    s.rms_diff = Rms(ds - ss);
+    const Eigen::VectorXd dc = ds.array() - ds.mean(), sc = ss.array() - ss.mean();
+    s.correlation = dc.norm() > 0 && sc.norm() > 0 ? dc.dot(sc) / (dc.norm() * sc.norm()) : 0.0;
+    const double floor = a < 3 ? opt.min_force_n : opt.min_torque_nm;
+    s.agrees = s.rms_diff <= std::max(0.3 * Rms(ds), 2 * floor);
+    if (!s.agrees)
+      d.notes.push_back(std::string("L1 sigma_") + kAxis[a] + " disagrees with the measured disturbance (measured - achieved wrench): RMS difference " +
+                        Fmt(s.rms_diff) + (a < 3 ? " N" : " N*m") + ", means " + Fmt(s.sigma_mean) + " vs " + Fmt(s.residual_mean));
+  }
+  return true;
+}
+
+nlohmann::json FlightFindingsJson(const FlightDiagnosis& d) {
+  using nlohmann::json;
+  json j;
+  j["format"] = "float-flight-findings";
+  j["version"] = 1;
+  j["findings"] = json::array();
+  for (const FlightFinding& f : d.findings) {
+    const int a = static_cast<int>(std::find_if(std::begin(kAxis), std::end(kAxis), [&](const char* s) { return f.axis == s; }) - std::begin(kAxis));
+    json x;
+    x["component"] = f.axis;
+    x["cause"] = f.cause;
+    x["variables"] = f.engine.variables;
+    x["terms"] = json::array({f.param});
+    x["law"] = f.law;
+    x["parameter"] = f.param;
+    x["size"] = {{"value", f.value}, {"se", f.se}, {"unit", f.unit}};
+    x["plant_keys"] = f.plant_keys;
+    const double tss_b = d.heldout_rmse_before[a], tss_a = d.heldout_rmse_after[a];
+    x["heldout"] = {{"rmse_before", tss_b}, {"rmse_after", tss_a}, {"r2_before", 0.0},
+                    {"r2_after", tss_b > 0 ? 1.0 - (tss_a * tss_a) / (tss_b * tss_b) : 0.0},
+                    {"what", "replay residual RMS on the held-out 1 s blocks, nominal plant vs extended plant; r2 relative to the nominal residual"}};
+    x["engine"] = {{"f_stat", f.engine.f_stat}, {"p_value", f.engine.p_value}, {"threshold", f.engine.threshold},
+                   {"effect_rms", f.engine.effect_rms}, {"cv_rmse_before", f.engine.rmse_before}, {"cv_rmse_after", f.engine.rmse_after}};
+    x["ambiguous"] = f.engine.ambiguous;
+    json alts = json::array();
+    for (const auto& al : f.engine.alternatives) alts.push_back({{"parameter", al.id}, {"cause", al.cause}, {"delta_loglik", al.delta_loglik}});
+    x["alternatives"] = alts;
+    if (!f.experiment.empty()) x["experiment"] = f.experiment;
+    x["evidence"] = {{"variable", f.engine.evidence_variable}, {"x", f.engine.evidence_x},
+                     {"before", f.engine.evidence_before}, {"after", f.engine.evidence_after}};
+    j["findings"].push_back(x);
+  }
+  json ax = json::object();
+  for (int a = 0; a < 6; ++a)
+    ax[kAxis[a]] = {{"heldout_rmse_before", d.heldout_rmse_before[a]}, {"heldout_rmse_after", d.heldout_rmse_after[a]},
+                    {"sigma", {{"sigma_mean", d.sigma[a].sigma_mean}, {"disturbance_mean", d.sigma[a].residual_mean},
+                               {"rms_diff", d.sigma[a].rms_diff}, {"correlation", d.sigma[a].correlation}, {"agrees", d.sigma[a].agrees}}}};
+  j["axes"] = ax;
+  j["horizon"] = {{"rows", 20}, {"position_rmse_before_m", d.horizon_before_m}, {"position_rmse_after_m", d.horizon_after_m}};
+  j["notes"] = d.notes;
+  return j;
+}
+
+std::string FormatFlightDiagnosis(const FlightDiagnosis& d) {
+  std::string s;
+  if (d.findings.empty()) s += "no finding: the flight shows nothing the plant lacks\n";
+  for (const FlightFinding& f : d.findings) {
+    s += f.axis + ": " + f.cause + "\n    law " + f.law + ", c = " + Fmt(f.value) + " +- " + Fmt(f.se) + " " + f.unit +
+         "  (plant keys:";
+    for (const auto& k : f.plant_keys) s += " " + k;
+    s += ")\n";
+    if (f.engine.ambiguous) {
+      s += "    ambiguous with";
+      for (const auto& al : f.engine.alternatives) s += " " + al.id;
+      s += "; " + f.experiment + "\n";
+    }
+  }
+  s += "held-out replay residual RMS per axis (nominal -> extended):\n";
+  for (int a = 0; a < 6; ++a)
+    s += std::string("  ") + kAxis[a] + " " + Fmt(d.heldout_rmse_before[a]) + " -> " + Fmt(d.heldout_rmse_after[a]) + (a < 3 ? " N\n" : " N*m\n");
+  s += "0.2 s prediction of the position, RMS on held-out blocks: " + Fmt(d.horizon_before_m * 1000) + " -> " +
+       Fmt(d.horizon_after_m * 1000) + " mm\n";
+  for (const auto& n : d.notes)
+    if (n.find("sigma") != std::string::npos) s += "  note: " + n + "\n";
+  return s;
+}
+
+}  // namespace flt::diagnose

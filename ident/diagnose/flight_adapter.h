@@ -1,0 +1,73 @@
+#pragma once
+// `float-ident diagnose-flight`: what the simulation (a plant file) gets wrong on a flight log,
+// which physical effect explains it, the plant file extended with it, and the gain.
+//
+// The flight replay (flight_replay.h) gives the residual wrench per axis. Each axis is one
+// problem for the bench diagnosis engine (engine.h, the same engine), whose dictionary holds
+// only flight hypotheses in the forms the physics gives. Each is the sensitivity of the
+// predicted wrench to one plant parameter (so its fitted coefficient is the parameter's change):
+//   rotor_gain[i]      constant thrust gain of rotor i                       (per-rotor gain)
+//   ground_effect      gain of rotor i changing with h/R: c * exp(-(h/R)/s), s = 0.5, 1, 2, or
+//                      c times the Cheeseman-Bennett increment; written as a table law
+//   drag               linear -c v_j and quadratic -c |v_j| v_j in body airspeed; angular -c w_j
+//   cg_offset_m        torque -c e_j x F of a centre-of-mass offset along body axis j
+//   mass_kg            the measured force scales with the mass (residual -c (a + g))
+//   motor_tau_s, servo_tau_s   actuator lag (finite-difference sensitivity of the replay)
+//   time, vbat         conditions without a plant key (a drift; the battery model)
+// Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
+// of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
+// any channel a "# roles:" comment marks as a response) are never causes.
+// Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
+// flight appears in both). No finding has an intercept to hide behind: the base is empty.
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "ident/diagnose/engine.h"
+#include "ident/diagnose/flight_replay.h"
+
+namespace flt::diagnose {
+
+struct FlightDiagnoseOptions {
+  Options engine;               // engine.alpha bounds false findings over the whole flight
+  double min_force_n = 0.05;    // smallest effect (RMS) worth a finding on a force axis
+  double min_torque_nm = 0.004; // on a torque axis
+  double block_s = 1.0;         // held-out blocks
+  double warmup_s = 0.3;        // first intervals left out: the replay's actuators start from the first command
+  int horizon_rows = 20;        // short-horizon prediction (0.2 s at 100 Hz)
+};
+
+struct FlightFinding {
+  std::string axis;             // Fx ... Tz
+  std::string param;            // e.g. "ground_effect:lower:exp1", "drag.quadratic[0]"
+  std::vector<std::string> plant_keys;
+  std::string cause, law, unit;
+  double value = 0, se = 0;     // the parameter change and its standard error
+  Finding engine;               // the engine's record (tests, alternatives, evidence)
+  std::string experiment;       // how to tell it from its alternatives, as a manoeuvre
+};
+
+struct SigmaCheck {
+  double sigma_mean = 0, residual_mean = 0, rms_diff = 0, correlation = 0;
+  bool agrees = true;
+};
+
+struct FlightDiagnosis {
+  FlightReplay before, after;     // nominal and extended plant
+  std::vector<bool> heldout;      // per interval
+  std::vector<FlightFinding> findings;
+  sim::PlantParams extended;
+  double heldout_rmse_before[6] = {}, heldout_rmse_after[6] = {};
+  double horizon_before_m = 0, horizon_after_m = 0;
+  SigmaCheck sigma[6];
+  std::vector<std::string> notes;
+};
+
+bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
+                    FlightDiagnosis* out, std::string* error);
+
+// DESIGN.md "diagnose-flight ... --json": findings with "component" = axis and "plant_keys".
+nlohmann::json FlightFindingsJson(const FlightDiagnosis& d);
+std::string FormatFlightDiagnosis(const FlightDiagnosis& d);
+
+}  // namespace flt::diagnose

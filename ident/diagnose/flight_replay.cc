@@ -1,0 +1,262 @@
+#include "ident/diagnose/flight_replay.h"
+
+#include <cmath>
+#include <limits>
+
+#include "sim/flight/rigid_body.h"
+
+namespace flt::diagnose {
+namespace {
+
+using sim::Mat3;
+using sim::Quat;
+using sim::Vec3;
+
+const char* kCmd[6] = {"u_eta1", "u_eta2", "u_theta1", "u_theta2", "u_delta1", "u_delta2"};
+
+struct Cols {
+  const std::vector<double>*t, *p[3], *v[3], *q[4], *w[3], *u[6], *vbat = nullptr, *h[2] = {nullptr, nullptr};
+  const std::vector<double>* sig[6] = {};
+};
+
+bool Bind(const CsvTable& log, Cols* c, std::string* error) {
+  std::string missing;
+  auto need = [&](const char* name) -> const std::vector<double>* {
+    const int i = log.find(name);
+    if (i < 0) {
+      missing += (missing.empty() ? "" : ", ") + std::string(name);
+      return nullptr;
+    }
+    return &log.cols[i];
+  };
+  auto opt = [&](const char* name) -> const std::vector<double>* {
+    const int i = log.find(name);
+    return i < 0 ? nullptr : &log.cols[i];
+  };
+  c->t = need("t");
+  const char* pn[3] = {"x", "y", "z"};
+  const char* vn[3] = {"vx", "vy", "vz"};
+  const char* wn[3] = {"wx", "wy", "wz"};
+  const char* qn[4] = {"qw", "qx", "qy", "qz"};
+  for (int i = 0; i < 3; ++i) c->p[i] = need(pn[i]), c->v[i] = need(vn[i]), c->w[i] = need(wn[i]);
+  for (int i = 0; i < 4; ++i) c->q[i] = need(qn[i]);
+  for (int i = 0; i < 6; ++i) c->u[i] = need(kCmd[i]);
+  c->vbat = opt("vbat");
+  c->h[0] = opt("h_upper");
+  c->h[1] = opt("h_lower");
+  const char* sn[6] = {"sigma_Fx", "sigma_Fy", "sigma_Fz", "sigma_Tx", "sigma_Ty", "sigma_Tz"};
+  for (int i = 0; i < 6; ++i) c->sig[i] = opt(sn[i]);
+  if (!missing.empty()) {
+    *error = log.source + ": the flight log lacks " + missing +
+             " (a replay needs time, position, velocity, attitude quaternion, body rates and the six actuator commands)";
+    return false;
+  }
+  if (log.rows() < 20) {
+    *error = log.source + ": only " + std::to_string(log.rows()) + " rows; a replay needs at least 20";
+    return false;
+  }
+  return true;
+}
+
+sim::BodyState StateAt(const Cols& c, size_t k) {
+  sim::BodyState s;
+  for (int i = 0; i < 3; ++i) s.p[i] = (*c.p[i])[k], s.v[i] = (*c.v[i])[k], s.w[i] = (*c.w[i])[k];
+  s.q = Quat((*c.q[0])[k], (*c.q[1])[k], (*c.q[2])[k], (*c.q[3])[k]).normalized();
+  return s;
+}
+
+// The plant's actuators and aerodynamics, fed the logged commands.
+class ActuatorAero {
+ public:
+  ActuatorAero(const sim::PlantParams& p, const Vec6& u0) : p_(p), aero_(p), u_(u0) {}
+  // Advances the actuators by dt towards u_cmd; returns the aero wrench about the (offset) CoM.
+  Vec6 Step(const Vec6& u_cmd, double dt, const std::array<double, 2>& gain, const double aux[3]) {
+    const double max_step = p_.servo_rate_dps * dt;
+    for (int i = 0; i < 2; ++i) u_[i] += (1.0 - std::exp(-dt / p_.motor_tau_s[i])) * (u_cmd[i] - u_[i]);
+    for (int i = 2; i < 6; ++i) {
+      const double target = u_[i] + (1.0 - std::exp(-dt / p_.servo_tau_s[i - 2])) * (u_cmd[i] - u_[i]);
+      u_[i] += std::clamp(target - u_[i], -max_step, max_step);
+    }
+    Vec6 w;
+    aero_.Wrench(u_, gain, aux, &w);
+    w.tail<3>() -= p_.cg_offset.cross(Vec3(w.head<3>()));
+    return w;
+  }
+  sim::PlantAero& aero() { return aero_; }
+  const Vec6& u() const { return u_; }
+
+ private:
+  const sim::PlantParams& p_;
+  sim::PlantAero aero_;
+  Vec6 u_;
+};
+
+double Height(const Cols& c, int rotor, size_t k, const sim::PlantParams& p, const sim::BodyState& s) {
+  if (c.h[rotor]) return (*c.h[rotor])[k];
+  const Vec3 r(0, 0, rotor == 0 ? p.aero.z_upper_m : p.aero.z_lower_m);
+  return (s.p + s.q * (r - p.cg_offset)).z();
+}
+
+Vec3 DragForceBody(const sim::PlantParams& p, const Vec3& vb) {
+  return -p.drag.linear.cwiseProduct(vb) - p.drag.quadratic.cwiseProduct(vb.cwiseAbs()).cwiseProduct(vb);
+}
+
+}  // namespace
+
+bool CheckFlightLog(const CsvTable& log, std::string* error) {
+  Cols c;
+  return Bind(log, &c, error);
+}
+
+bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* out, std::string* error) {
+  Cols c;
+  if (!Bind(log, &c, error)) return false;
+  {
+    sim::PlantAero probe(p);
+    if (!probe.ok()) {
+      *error = probe.error();
+      return false;
+    }
+  }
+  const size_t rows = log.rows();
+  const int n = static_cast<int>(rows) - 1;
+  FlightReplay& r = *out;
+  r = FlightReplay{};
+  r.n = n;
+  r.measured.resize(n, 6);
+  r.predicted.resize(n, 6);
+  r.rotor_dgain.resize(n, 12);
+  r.airspeed_body.resize(n, 3);
+  r.rates.resize(n, 3);
+  r.accel_g_body.resize(n, 3);
+  r.aero_force.resize(n, 3);
+  r.act_rate.resize(n, 6);
+  r.sigma.resize(n, 6);
+  Vec6 u0;
+  for (int i = 0; i < 6; ++i) u0[i] = (*c.u[i])[0];
+  ActuatorAero act(p, u0);
+  const double v0 = c.vbat ? (*c.vbat)[0] : 1.0;
+  const double eps = 1e-4;
+  for (int k = 0; k < n; ++k) {
+    const double t0 = (*c.t)[k], t1 = (*c.t)[k + 1], dt = t1 - t0;
+    if (!(dt > 0)) {
+      *error = log.source + ": time does not increase at row " + std::to_string(k + 2);
+      return false;
+    }
+    const sim::BodyState s0 = StateAt(c, k), s1 = StateAt(c, k + 1);
+    const Quat qm = s0.q.slerp(0.5, s1.q);
+    const Mat3 R = qm.toRotationMatrix();
+    const Vec3 vm = 0.5 * (s0.v + s1.v), wm = 0.5 * (s0.w + s1.w);
+    Vec6 u;
+    for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+    // Thrust gains at the start of the interval (as the truth plant holds them over a step).
+    const double vb = c.vbat ? (*c.vbat)[k] : v0;
+    const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
+    std::array<double, 2> gain;
+    double hh[2];
+    for (int i = 0; i < 2; ++i) {
+      hh[i] = Height(c, i, k, p, s0);
+      const double ge = p.ground_effect.Gain(i, hh[i]);
+      gain[i] = p.aero.rotor_gain[i] * batt * ge;
+      r.h_over_r[i].push_back(hh[i] / p.ground_effect.rotor_radius_m);
+      r.ge_nominal[i].push_back(ge);
+    }
+    const double aux[3] = {vb, hh[0], hh[1]};
+    const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
+    Vec6 w = Vec6::Zero(), dg[2] = {Vec6::Zero(), Vec6::Zero()};
+    for (int j = 0; j < sub; ++j) {
+      w += act.Step(u, dt / sub, gain, aux);
+      for (int i = 0; i < 2; ++i) {  // sensitivity to each rotor's constant gain at these actuators
+        std::array<double, 2> g2 = gain;
+        g2[i] += eps * batt * p.ground_effect.Gain(i, hh[i]);
+        Vec6 w2;
+        act.aero().Wrench(act.u(), g2, aux, &w2);
+        w2.tail<3>() -= p.cg_offset.cross(Vec3(w2.head<3>()));
+        Vec6 w1;
+        act.aero().Wrench(act.u(), gain, aux, &w1);
+        w1.tail<3>() -= p.cg_offset.cross(Vec3(w1.head<3>()));
+        dg[i] += (w2 - w1) / eps;
+      }
+    }
+    w /= sub;
+    const Vec3 air_b = R.transpose() * (vm - p.wind);
+    Vec6 pred;
+    pred.head<3>() = w.head<3>() + DragForceBody(p, air_b);
+    pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm);
+    const Vec3 a = (s1.v - s0.v) / dt;
+    const Vec3 ag = R.transpose() * (a + Vec3(0, 0, p.gravity));
+    const Mat3& J = p.body.inertia;
+    Vec6 meas;
+    meas.head<3>() = p.body.mass * ag;
+    meas.tail<3>() = J * ((s1.w - s0.w) / dt) + wm.cross(J * wm);
+    r.t.push_back(t0);
+    r.measured.row(k) = meas.transpose();
+    r.predicted.row(k) = pred.transpose();
+    r.rotor_dgain.row(k).head<6>() = (dg[0] / sub).transpose();
+    r.rotor_dgain.row(k).tail<6>() = (dg[1] / sub).transpose();
+    r.airspeed_body.row(k) = air_b.transpose();
+    r.rates.row(k) = wm.transpose();
+    r.accel_g_body.row(k) = ag.transpose();
+    r.aero_force.row(k) = w.head<3>().transpose();
+    for (int i = 0; i < 6; ++i) {
+      r.act_rate(k, i) = ((*c.u[i])[k + 1] - (*c.u[i])[k]) / dt;
+      r.sigma(k, i) = c.sig[i] ? (*c.sig[i])[k] : std::numeric_limits<double>::quiet_NaN();
+    }
+    r.vbat.push_back(vb);
+    r.speed.push_back(vm.norm());
+  }
+  r.residual = r.measured - r.predicted;
+  return true;
+}
+
+double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon, int stride,
+                    const std::vector<bool>& mask) {
+  Cols c;
+  std::string err;
+  if (!Bind(log, &c, &err)) return std::numeric_limits<double>::quiet_NaN();
+  const int rows = static_cast<int>(log.rows());
+  const double v0 = c.vbat ? (*c.vbat)[0] : 1.0;
+  double se = 0;
+  int m = 0;
+  for (int k0 = 1; k0 + horizon < rows; k0 += stride) {
+    if (!mask.empty() && !mask[k0]) continue;
+    sim::PlantParams q = p;
+    q.surfaces.clear();
+    sim::BodyState s = StateAt(c, k0);
+    Vec6 u_prev;
+    for (int i = 0; i < 6; ++i) u_prev[i] = (*c.u[i])[k0 - 1];
+    ActuatorAero act(q, u_prev);
+    for (int k = k0; k < k0 + horizon; ++k) {
+      const double dt = (*c.t)[k + 1] - (*c.t)[k];
+      Vec6 u;
+      for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+      const double vb = c.vbat ? (*c.vbat)[k] : v0;
+      const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
+      std::array<double, 2> gain;
+      double hh[2];
+      for (int i = 0; i < 2; ++i) {
+        hh[i] = Height(c, i, k, p, s);
+        gain[i] = p.aero.rotor_gain[i] * batt * p.ground_effect.Gain(i, hh[i]);
+      }
+      const double aux[3] = {vb, hh[0], hh[1]};
+      const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
+      for (int j = 0; j < sub; ++j) {
+        const Vec6 w = act.Step(u, dt / sub, gain, aux);
+        auto ext = [&](const sim::BodyState& st) {
+          sim::ExternalWrench e;
+          const Mat3 R = st.q.toRotationMatrix();
+          e.force_inertial = R * DragForceBody(p, R.transpose() * (st.v - p.wind));
+          e.torque_body = -p.drag.angular.cwiseProduct(st.w);
+          return e;
+        };
+        s = sim::Rk4Step(s, p.body, w.head<3>(), w.tail<3>(), p.gravity, dt / sub, ext);
+      }
+    }
+    const sim::BodyState ref = StateAt(c, k0 + horizon);
+    se += (s.p - ref.p).squaredNorm();
+    ++m;
+  }
+  return m > 0 ? std::sqrt(se / m) : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace flt::diagnose

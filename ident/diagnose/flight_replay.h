@@ -1,0 +1,48 @@
+#pragma once
+// Replay of a flight log through a plant (sim/plant): the logged actuator commands through the
+// plant's actuator dynamics and aerodynamics at the logged states, against the measured motion.
+// Only what a real vehicle logs is read: t, position x y z, velocity vx vy vz, attitude qw..qz,
+// body rates wx wy wz, the commands u_eta1 ... u_delta2, vbat, and the rotor heights h_upper /
+// h_lower (from the position and the scene; without them: height above a floor at z = 0). Never
+// the simulator's truth-only columns (wt_*, act_*, payload_kg).
+//
+// Per control interval k (t_k to t_k+1, commands held): measured body wrench from the logged
+// motion, m R^T (dv/dt + g e_z) and J dw/dt + w x J w (differences of logged velocities and
+// rates, mid-interval attitude and rates), against the predicted wrench: the interval mean of
+// the plant's aerodynamic wrench (actuators integrated at 1 kHz, thrust gains from battery,
+// rotor gain and ground effect at the logged heights, torque about the offset CoM) plus drag
+// at the mid-interval airspeed. Residual = measured - predicted, per axis Fx Fy Fz Tx Ty Tz.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "runtime/io/csv_table.h"
+#include "sim/flight/truth_plant.h"
+
+namespace flt::diagnose {
+
+struct FlightReplay {
+  int n = 0;                      // intervals
+  std::vector<double> t;          // interval start, s
+  Eigen::MatrixXd measured, predicted, residual;  // n x 6 (N, N*m), body frame
+  Eigen::MatrixXd rotor_dgain;    // n x 12: d(wrench)/d(rotor gain), upper (0..5) and lower (6..11)
+  Eigen::MatrixXd airspeed_body;  // n x 3, m/s
+  Eigen::MatrixXd rates;          // n x 3, rad/s (mid-interval)
+  Eigen::MatrixXd accel_g_body;   // n x 3: R^T (a + g e_z), m/s^2
+  Eigen::MatrixXd aero_force;     // n x 3: predicted aerodynamic force, N
+  Eigen::MatrixXd act_rate;       // n x 6: command rate of change (per s, deg/s for surfaces)
+  std::vector<double> h_over_r[2], ge_nominal[2], vbat, speed;
+  Eigen::MatrixXd sigma;          // n x 6 logged L1 estimate (NaN when the log has none)
+};
+
+// The columns a replay needs; the error names what is missing.
+bool CheckFlightLog(const CsvTable& log, std::string* error);
+bool ReplayFlight(const CsvTable& log, const sim::PlantParams& plant, FlightReplay* out, std::string* error);
+
+// Short-horizon prediction: from each logged state (every `stride` rows) integrate the plant
+// with the logged commands for `horizon` rows and compare with the logged position; RMS of the
+// position error at the horizon, m, over the rows where mask (per log row, may be empty) holds.
+double HorizonError(const CsvTable& log, const sim::PlantParams& plant, int horizon, int stride,
+                    const std::vector<bool>& mask);
+
+}  // namespace flt::diagnose

@@ -1,0 +1,122 @@
+#include "ident/report/flight_diagnosis_report.h"
+
+#include "ident/report/html.h"
+#include "ident/report/plots.h"
+
+namespace flt::report {
+namespace {
+
+const char* kAxis[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+
+std::vector<double> ColOf(const Eigen::MatrixXd& m, int c) {
+  std::vector<double> v(m.rows());
+  for (int k = 0; k < m.rows(); ++k) v[k] = m(k, c);
+  return v;
+}
+
+Series Line(const std::string& title, const std::vector<double>& x, const std::vector<double>& y, const char* color, double w = 1.2) {
+  Series s;
+  s.title = title;
+  s.kind = Series::kLines;
+  s.x = x;
+  s.y = y;
+  s.color = color;
+  s.width = w;
+  return s;
+}
+
+}  // namespace
+
+bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::FlownAgain* again,
+                           const std::string& log_path, const GnuplotOptions& opt, std::string* html, std::string* error) {
+  HtmlPage page("Flight diagnosis: " + log_path, std::to_string(d.before.n) + " control intervals; held-out: alternate 1 s blocks");
+  page.Section("Findings", "findings");
+  if (d.findings.empty()) page.Paragraph("No finding: the flight shows nothing the plant lacks.");
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& f : d.findings) {
+    std::string keys;
+    for (const auto& k : f.plant_keys) keys += (keys.empty() ? "" : ", ") + k;
+    rows.push_back({f.axis, f.cause, f.law, Num(f.value) + " ± " + Num(f.se, 2) + " " + f.unit, keys,
+                    f.engine.ambiguous ? "ambiguous: " + f.experiment : "no"});
+  }
+  if (!rows.empty()) page.Table({"axis", "cause", "law", "size", "plant keys", "ambiguous"}, rows, {});
+  page.Section("Held-out gain", "gain");
+  rows.clear();
+  for (int a = 0; a < 6; ++a)
+    rows.push_back({kAxis[a], Num(d.heldout_rmse_before[a]), Num(d.heldout_rmse_after[a]), Num(d.sigma[a].sigma_mean),
+                    Num(d.sigma[a].residual_mean), d.sigma[a].agrees ? "yes" : "NO"});
+  page.Table({"axis", "replay residual RMS, nominal", "extended", "L1 sigma mean", "measured disturbance mean", "sigma agrees"}, rows,
+             {1, 2, 3, 4});
+  page.Paragraph("Short-horizon prediction (0.2 s) of the position on the held-out blocks, RMS: " +
+                 Num(d.horizon_before_m * 1000) + " mm with the nominal plant, " + Num(d.horizon_after_m * 1000) +
+                 " mm with the extended one.");
+  page.Section("Residual wrench against time", "time");
+  std::vector<Plot> panels;
+  for (int a = 0; a < 6; ++a) {
+    Plot p;
+    p.title = kAxis[a];
+    p.xlabel = "t [s]";
+    p.ylabel = a < 3 ? "N" : "N m";
+    p.zero_line = true;
+    p.series.push_back(Line("nominal plant", d.before.t, ColOf(d.before.residual, a), kBlue));
+    p.series.push_back(Line("extended plant", d.after.t, ColOf(d.after.residual, a), kRed));
+    p.series.push_back(Line("L1 sigma", d.before.t, ColOf(d.before.sigma, a), kGreen, 1.0));
+    panels.push_back(p);
+  }
+  page.Figure(PanelGrid(panels, 2, 1000, 260, ""), "Measured minus predicted wrench per body axis, before (blue) and after (red) the extension; the logged L1 estimate in green.");
+  if (!d.findings.empty()) {
+    page.Section("Residual against the named variable", "evidence");
+    page.BeginGrid();
+    for (const auto& f : d.findings) {
+      Plot p;
+      p.title = f.axis + ": " + f.param;
+      p.xlabel = f.engine.evidence_variable;
+      p.ylabel = f.axis;
+      p.zero_line = true;
+      Series b, a;
+      b.title = "before";
+      b.x = f.engine.evidence_x;
+      b.y = f.engine.evidence_before;
+      b.color = kBlue;
+      b.width = 0.4;
+      a = b;
+      a.title = "after";
+      a.y = f.engine.evidence_after;
+      a.color = kRed;
+      p.series = {b, a};
+      page.Figure(SinglePlot(p, 560, 380), f.law + " (fit rows)");
+    }
+    page.EndGrid();
+  }
+  if (again) {
+    page.Section("Flown again", "again");
+    rows.clear();
+    for (const auto& [k, v] : again->measured)
+      rows.push_back({k, Num(v), again->before.count(k) ? Num(again->before.at(k)) : "", again->after.count(k) ? Num(again->after.at(k)) : ""});
+    rows.push_back({"position trace RMS vs measured [mm]", "0", Num(again->trace_rmse_before_mm), Num(again->trace_rmse_after_mm)});
+    page.Paragraph("Scenario " + again->id.scenario + " with " + again->id.controller + ", seed " + std::to_string(again->id.seed) +
+                   (again->id.short_run ? " (short variant)" : "") + ".");
+    page.Table({"metric", "measured", "simulated, nominal plant", "simulated, extended plant"}, rows, {1, 2, 3});
+    Plot z, x;
+    z.title = "altitude";
+    z.xlabel = x.xlabel = "t [s]";
+    z.ylabel = "z [m]";
+    x.title = "x";
+    x.ylabel = "x [m]";
+    z.series = {Line("measured", again->t, again->z_measured, kInk, 1.6), Line("nominal plant", again->t, again->z_before, kBlue),
+                Line("extended plant", again->t, again->z_after, kRed)};
+    x.series = {Line("measured", again->t, again->x_measured, kInk, 1.6), Line("nominal plant", again->t, again->x_before, kBlue),
+                Line("extended plant", again->t, again->x_after, kRed)};
+    page.BeginGrid();
+    page.Figure(SinglePlot(z, 560, 380), "Measured against simulated altitude");
+    page.Figure(SinglePlot(x, 560, 380), "Measured against simulated x");
+    page.EndGrid();
+  }
+  if (!d.notes.empty()) {
+    page.Section("Notes", "notes");
+    for (const auto& n : d.notes) page.Note(n);
+  }
+  return page.Render(opt, html, error);
+}
+
+}  // namespace flt::report
