@@ -325,7 +325,11 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
   const int nt = static_cast<int>(train.size());
   // Per axis: the engine with the flight dictionary.
-  std::map<std::string, std::pair<double, double>> estimate;  // param -> (value, se), best per param
+  struct Estimate {
+    std::string id;
+    double value = 0, rel = 0;
+  };
+  std::map<std::string, Estimate> estimate;  // effect -> its best-determined estimate
   for (int ax = 0; ax < 6; ++ax) {
     Problem pb;
     pb.component = kAxis[ax];
@@ -419,15 +423,19 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
         ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);
       d.findings.push_back(ff);
       if (!P.apply) continue;
-      auto it = estimate.find(P.id);
-      if (it == estimate.end() || ff.se < it->second.second) estimate[P.id] = {ff.value, ff.se};
+      // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
+      // several axes, or in other shapes); keep the best-determined (smallest relative error).
+      const std::string group = P.id.rfind("ground_effect:", 0) == 0 ? P.id.substr(0, P.id.rfind(':')) : P.id;
+      const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
+      auto it = estimate.find(group);
+      if (it == estimate.end() || rel < it->second.rel) estimate[group] = {P.id, ff.value, rel};
     }
   }
   // The extended plant: each parameter once (the estimate with the smallest standard error).
   d.extended = plant;
-  for (const auto& [id, vs] : estimate)
+  for (const auto& [group, e] : estimate)
     for (const Param& P : ps)
-      if (P.id == id) P.apply(&d.extended, vs.first);
+      if (P.id == e.id) P.apply(&d.extended, e.value);
   if (!ReplayFlight(log, d.extended, &d.after, error)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
   HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);

@@ -179,6 +179,7 @@ bool ParseCsv(std::string_view text, const std::string& source, const ColumnClas
   CsvTable kept;
   kept.source = out->source;
   kept.line_of_row = std::move(out->line_of_row);
+  kept.comments = std::move(out->comments);  // the '#' lines travel with the table
   for (size_t c = 0; c < ncols; ++c) {
     if (is_text[c]) {
       kept.dropped_text_columns.push_back(all_names[c]);
