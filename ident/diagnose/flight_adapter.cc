@@ -26,6 +26,7 @@ std::string Fmt(double v, const char* f = "%.4g") {
 struct Param {
   std::string id, cause, law, unit, var, var_unit;
   std::vector<std::string> keys;
+  double plausible = 1e300;  // largest change a vehicle could have; beyond it the fit is not this cause
   Eigen::MatrixXd S;
   Eigen::VectorXd x;  // the named variable (evidence, cause key)
   std::function<void(sim::PlantParams*, double)> apply;
@@ -68,6 +69,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     g.x = Eigen::VectorXd(n);
     for (int k = 0; k < n; ++k) g.x[k] = log.cols[ci][k];
     g.apply = [i](sim::PlantParams* q, double c) { q->aero.rotor_gain[i] += c; };
+    g.plausible = 0.5;
     ps.push_back(g);
     const double rg = p.aero.rotor_gain[i];
     struct Shape {
@@ -82,9 +84,9 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
                         return 1.0 / (1.0 - k * k) - 1.0;
                       }});
     // Ground-effect shapes only when the rotor came within 3 radii of a surface.
-    double hmin = 1e9;
-    for (double x : r.h_over_r[i]) hmin = std::min(hmin, x);
-    if (hmin > 3.0) shapes.clear();
+    int near = 0;
+    for (double x : r.h_over_r[i]) near += x < 3.0;
+    if (near < std::max(20, n / 100)) shapes.clear();
     for (const Shape& sh : shapes) {
       Param q;
       q.id = std::string("ground_effect:") + kRotor[i] + ":" + sh.name;
@@ -92,11 +94,15 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       q.law = sh.law + " (" + kRotor[i] + " rotor)";
       q.unit = "1";
       q.keys = {"ground_effect"};
+      q.plausible = 3.0;
       q.var = std::string("h_") + kRotor[i] + "/R";
       q.var_unit = "1";
       q.S = zero();
       q.x = Col(r.h_over_r[i]);
-      for (int k = 0; k < n; ++k) q.S.row(k) = dG.row(k) * (rg * sh.f(r.h_over_r[i][k]) / std::max(r.ge_nominal[i][k], 1e-6));
+      for (int k = 0; k < n; ++k) {
+        const double phi = sh.f(r.h_over_r[i][k]);  // beyond a thousandth the shape says nothing
+        q.S.row(k) = dG.row(k) * (phi < 1e-3 ? 0.0 : rg * phi / std::max(r.ge_nominal[i][k], 1e-6));
+      }
       const auto f = sh.f;
       q.apply = [i, f](sim::PlantParams* pp, double c) {
         ToTable(&pp->ground_effect);
@@ -119,6 +125,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     quad.law = std::string("F_") + kXyz[j] + " = -c * |v_" + kXyz[j] + "| v_" + kXyz[j];
     quad.unit = "N/(m/s)^2";
     lin.keys = quad.keys = {"drag"};
+    lin.plausible = quad.plausible = 5.0;
     lin.var = quad.var = std::string("airspeed_") + kXyz[j];
     lin.var_unit = quad.var_unit = "m/s";
     lin.S = quad.S = zero();
@@ -135,6 +142,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     ang.law = std::string("T_") + kXyz[j] + " = -c * w_" + kXyz[j];
     ang.unit = "N*m/(rad/s)";
     ang.keys = {"drag"};
+    ang.plausible = 0.1;
     ang.var = std::string("w") + kXyz[j];
     ang.var_unit = "rad/s";
     ang.S = zero();
@@ -153,6 +161,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     c.law = std::string("tau = -c e_") + kXyz[j] + " x F";
     c.unit = "m";
     c.keys = {"cg_offset_m"};
+    c.plausible = 0.05;
     c.var = "F_aero_z";
     c.var_unit = "N";
     c.S = zero();
@@ -173,6 +182,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     m.law = "F = (m + c) (a + g)";
     m.unit = "kg";
     m.keys = {"mass_kg"};
+    m.plausible = 0.5 * p.body.mass;
     m.var = "accel_z";
     m.var_unit = "m/s^2";
     m.S = zero();
@@ -180,6 +190,42 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     m.x = r.accel_g_body.col(2);
     m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(0.05, q->body.mass + c); };
     ps.push_back(m);
+  }
+  // An event: a mass attached (or dropped) at time t_e, on a 0.5 s grid (a payload).
+  for (double te = std::ceil(r.t.front() + 1.0); te < r.t.back() - 1.0; te += 0.5) {
+    Param m;
+    m.id = "event:mass@" + Fmt(te) + "s";
+    m.cause = "the mass changes at t = " + Fmt(te) + " s (a payload attached or dropped: a world change, not a plant key)";
+    m.law = "F = (m + c H(t - " + Fmt(te) + ")) (a + g)";
+    m.unit = "kg";
+    m.var = "t";
+    m.var_unit = "s";
+    m.S = zero();
+    for (int k = 0; k < n; ++k)
+      if (r.t[k] >= te) m.S.row(k).head<3>() = -r.accel_g_body.row(k);
+    m.x = Col(r.t);
+    m.plausible = p.body.mass;
+    ps.push_back(m);
+    for (int j = 0; j < 2; ++j) {  // ... hung off-centre: the centre of mass moves at the same time
+      Param c;
+      c.id = "event:cg_offset[" + std::to_string(j) + "]@" + Fmt(te) + "s";
+      c.cause = std::string("the centre of mass moves along body ") + kXyz[j] + " at t = " + Fmt(te) + " s (a payload hung off-centre)";
+      c.law = std::string("tau = -c e_") + kXyz[j] + " x F for t >= " + Fmt(te) + " s";
+      c.unit = "m";
+      c.var = "t";
+      c.var_unit = "s";
+      c.S = zero();
+      for (int k = 0; k < n; ++k) {
+        if (r.t[k] < te) continue;
+        sim::Vec3 e = sim::Vec3::Zero();
+        e[j] = 1;
+        const sim::Vec3 F = r.aero_force.row(k).transpose();
+        c.S.row(k).tail<3>() = (-e.cross(F)).transpose();
+      }
+      c.x = Col(r.t);
+      c.plausible = 0.05;
+      ps.push_back(c);
+    }
   }
   // Actuator lag: secant sensitivity of the replay to each time constant.
   for (int a = 0; a < 6; ++a) {
@@ -195,6 +241,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     l.law = std::string("first-order lag, tau_") + kAct[a] + " + c";
     l.unit = "s";
     l.keys = {a < 2 ? "motor_tau_s" : "servo_tau_s"};
+    l.plausible = 0.3;
     l.var = std::string("rate_u_") + kAct[a];
     l.var_unit = a < 2 ? "1/s" : "deg/s";
     l.S = (r2.predicted - r.predicted) / d;
@@ -409,6 +456,12 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     const Eigen::MatrixXd cov = s2 * (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
     for (size_t f = 0; f < dg.findings.size(); ++f) {
       const Param& P = ps[fparam[f]];
+      if (std::abs(beta[static_cast<int>(f)]) > P.plausible) {
+        d.notes.push_back(std::string(kAxis[ax]) + ": the residual is best fitted by " + P.id + " but with c = " +
+                          Fmt(beta[static_cast<int>(f)]) + " " + P.unit + ", beyond what that cause can be (|c| <= " +
+                          Fmt(P.plausible) + "): not a finding; the cause is something the dictionary lacks");
+        continue;
+      }
       FlightFinding ff;
       ff.axis = kAxis[ax];
       ff.param = P.id;
