@@ -1,0 +1,199 @@
+// diagnose-flight on flights that hide an effect: "measured" flights from the flight simulator
+// with a plant that carries an effect the nominal plant (data/plant.json) lacks, each at a size
+// a careful engineer would care about, in the scenario where it shows; plus clean flights.
+// Required: the cause named (parameter, sign, size), a held-out gain, the same findings without
+// the simulator's truth-only columns, and no finding on clean flights.
+// FLOAT_DIAGNOSE_FLIGHT_SEEDS=N (default 2) sets the seeds per kind; the rates are printed.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "ident/diagnose/flight_adapter.h"
+#include "sim/plant/plant_file.h"
+#include "tests/sim_test_model.h"
+
+namespace flt::diagnose {
+namespace {
+
+struct Kind {
+  std::string name, scenario, param_prefix, axis;
+  std::function<void(sim::PlantParams*)> effect;
+  double truth;  // the parameter's true change
+};
+
+std::vector<Kind> Kinds() {
+  return {
+      {"ground effect over the table (lower rotor -6% instead of +7%)", "table-overflight", "ground_effect:lower", "Fz",
+       [](sim::PlantParams* p) {
+         p->ground_effect.law = sim::GroundEffectLaw::kTable;
+         p->ground_effect.h_over_r = {0.5, 1, 1.5, 2, 3, 4};
+         p->ground_effect.gain = {std::vector<double>{1.06, 1.02, 1.01, 1.005, 1, 1},
+                                  std::vector<double>{0.92, 0.94, 0.97, 0.99, 1, 1}};
+       },
+       std::nan("")},
+      {"quadratic drag 0.3 N/(m/s)^2 along x", "8-shape", "drag.quadratic[0]", "Fx",
+       [](sim::PlantParams* p) { p->drag.quadratic = Vec3(0.3, 0.3, 0); }, 0.3},
+      {"centre of mass 4 mm forward", "8-shape", "cg_offset_m[0]", "Ty", [](sim::PlantParams* p) { p->cg_offset.x() = 0.004; },
+       0.004},
+      {"upper rotor 5% weak", "8-shape", "rotor_gain:upper", "Fz", [](sim::PlantParams* p) { p->aero.rotor_gain[0] = 0.95; },
+       -0.05},
+      {"theta servos 3x slower (60 ms)", "pitch-transition", "servo_tau_s[", "Fx",
+       [](sim::PlantParams* p) { p->servo_tau_s[0] = p->servo_tau_s[1] = 0.06; }, 0.04},
+  };
+}
+
+struct Inputs {
+  ModelFile model;
+  VehicleParams params;
+  sim::PlantParams nominal;
+};
+
+const Inputs& Load() {
+  static Inputs in = [] {
+    Inputs x;
+    std::string err;
+    EXPECT_TRUE(test::LoadSimTestInputs(&x.model, &x.params, &err)) << err;
+    sim::PlantFile f;
+    EXPECT_TRUE(sim::LoadPlantFile(std::string(FLOAT_SOURCE_DIR) + "/data/plant.json", &f, &err)) << err;
+    x.nominal = f.params;
+    x.nominal.aero.z_upper_m = x.model.z_upper_m;
+    x.nominal.aero.z_lower_m = x.model.z_lower_m;
+    return x;
+  }();
+  return in;
+}
+
+CsvTable Fly(const std::string& scenario, const std::function<void(sim::PlantParams*)>& effect, uint64_t seed) {
+  const Inputs& in = Load();
+  sim::FlightOptions fo;
+  fo.seed = seed;
+  fo.log_timing = false;
+  fo.plant = in.nominal;
+  if (effect) effect(&*fo.plant);
+  return test::FlyShort(scenario, "proposed", in.model, in.params, fo).log;
+}
+
+CsvTable WithoutTruthColumns(CsvTable t) {
+  for (int i = static_cast<int>(t.names.size()) - 1; i >= 0; --i)
+    if (t.names[i].rfind("wt_", 0) == 0 || t.names[i].rfind("act_", 0) == 0 || t.names[i] == "payload_kg") {
+      t.names.erase(t.names.begin() + i);
+      t.cols.erase(t.cols.begin() + i);
+    }
+  return t;
+}
+
+FlightDiagnosis Diagnose(const CsvTable& log) {
+  FlightDiagnosis d;
+  std::string err;
+  EXPECT_TRUE(DiagnoseFlight(log, Load().nominal, FlightDiagnoseOptions{}, &d, &err)) << err;
+  return d;
+}
+
+int Seeds() {
+  const char* s = std::getenv("FLOAT_DIAGNOSE_FLIGHT_SEEDS");
+  return s ? std::max(1, std::atoi(s)) : 2;
+}
+
+int AxisIndex(const std::string& a) {
+  const char* ax[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+  for (int i = 0; i < 6; ++i)
+    if (a == ax[i]) return i;
+  return -1;
+}
+
+TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
+  const int seeds = Seeds();
+  for (const Kind& k : Kinds()) {
+    int named = 0, signed_ok = 0, sized = 0, gain = 0;
+    for (int s = 1; s <= seeds; ++s) {
+      const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(k.scenario, k.effect, s)));
+      const FlightFinding* hit = nullptr;
+      for (const auto& f : d.findings)
+        if (f.axis == k.axis && f.param.rfind(k.param_prefix, 0) == 0) hit = &f;
+      if (!hit) {
+        ADD_FAILURE() << k.name << ", seed " << s << ": not named on " << k.axis << "; " << FormatFlightDiagnosis(d);
+        continue;
+      }
+      ++named;
+      // The ground-effect kind lowers the lower rotor's gain at the table's height: c < 0 in every shape.
+      const bool sign = std::isnan(k.truth) ? hit->value < 0 : (hit->value > 0) == (k.truth > 0);
+      EXPECT_TRUE(sign) << k.name << ": " << hit->value;
+      signed_ok += sign;
+      // Size: within 3 standard errors or 25% (the linearised lag and a shape fitted at two
+      // heights are not exact); the ground-effect law is checked through the held-out gain.
+      const bool size_ok = std::isnan(k.truth) || std::abs(hit->value - k.truth) <= std::max(3 * hit->se, 0.25 * std::abs(k.truth));
+      sized += size_ok;
+      EXPECT_TRUE(size_ok) << k.name << ": " << hit->value << " +- " << hit->se << " vs " << k.truth;
+      const int a = AxisIndex(k.axis);
+      const bool g = d.heldout_rmse_after[a] < 0.5 * d.heldout_rmse_before[a];
+      gain += g;
+      EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a];
+    }
+    std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d, held-out gain %d/%d\n",
+                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, gain, seeds);
+  }
+}
+
+TEST(DiagnoseFlight, CleanFlightsShowNothing) {
+  const int seeds = Seeds();
+  int false_findings = 0, flights = 0;
+  for (const char* sc : {"8-shape", "table-overflight", "pitch-transition"})
+    for (int s = 1; s <= seeds; ++s) {
+      const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(sc, nullptr, s)));
+      ++flights;
+      false_findings += !d.findings.empty();
+      EXPECT_TRUE(d.findings.empty()) << sc << ", seed " << s << ": " << FormatFlightDiagnosis(d);
+    }
+  std::printf("[rates] clean flights with a finding: %d/%d\n", false_findings, flights);
+}
+
+TEST(DiagnoseFlight, TruthOnlyColumnsDoNotChangeTheFindings) {
+  const CsvTable log = Fly("8-shape", [](sim::PlantParams* p) { p->cg_offset.x() = 0.004; }, 3);
+  ASSERT_TRUE(log.has("wt_Fz") && log.has("act_eta1") && log.has("payload_kg"));
+  const FlightDiagnosis a = Diagnose(log), b = Diagnose(WithoutTruthColumns(log));
+  ASSERT_EQ(a.findings.size(), b.findings.size());
+  for (size_t i = 0; i < a.findings.size(); ++i) {
+    EXPECT_EQ(a.findings[i].param, b.findings[i].param);
+    EXPECT_EQ(a.findings[i].value, b.findings[i].value);
+  }
+  EXPECT_EQ(FlightFindingsJson(a).dump(), FlightFindingsJson(b).dump());
+}
+
+TEST(DiagnoseFlight, APayloadIsAnEventWithItsMassAndOffset) {
+  const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly("payload-100g", nullptr, 1)));
+  const FlightFinding* m = nullptr;
+  for (const auto& f : d.findings)
+    if (f.param.rfind("event:mass@3s", 0) == 0) m = &f;
+  ASSERT_TRUE(m) << FormatFlightDiagnosis(d);
+  EXPECT_NEAR(m->value, 0.1, 0.01);  // 100 g at t = 3 s
+  EXPECT_TRUE(m->plant_keys.empty());  // a world change, not a plant key
+}
+
+TEST(DiagnoseFlight, TheExtendedPlantFileFliesCloserToTheMeasuredFlight) {
+  const Kind k = Kinds()[0];
+  const CsvTable log = Fly(k.scenario, k.effect, 1);
+  const FlightDiagnosis d = Diagnose(WithoutTruthColumns(log));
+  ASSERT_FALSE(d.findings.empty());
+  // Through the file: written, read back, flown.
+  sim::PlantFile f;
+  f.params = d.extended;
+  sim::PlantFile g;
+  std::string err;
+  ASSERT_TRUE(sim::ParsePlantFile(sim::PlantFileJson(f), "ext.json", &g, &err)) << err;
+  const CsvTable before = Fly(k.scenario, nullptr, 1);
+  const Inputs& in = Load();
+  sim::FlightOptions fo;
+  fo.seed = 1;
+  fo.log_timing = false;
+  fo.plant = g.params;
+  const CsvTable after = test::FlyShort(k.scenario, "proposed", in.model, in.params, fo).log;
+  auto trace = [&](const CsvTable& sim) {
+    double s = 0;
+    for (size_t i = 0; i < log.rows(); ++i) s += std::pow(sim.col("z")[i] - log.col("z")[i], 2);
+    return std::sqrt(s / log.rows());
+  };
+  EXPECT_LT(trace(after), 0.3 * trace(before)) << trace(before) << " -> " << trace(after);
+}
+
+}  // namespace
+}  // namespace flt::diagnose
