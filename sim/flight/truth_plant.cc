@@ -28,7 +28,14 @@ double GroundEffectParams::Gain(int rotor, double h) const {
 }
 
 PlantAero::PlantAero(const PlantParams& p) : aero_(p.aero), model_(p.aero_model) {
+  aero_.mutable_params().lift_gain_upper *= p.surface_gain[0];
+  aero_.mutable_params().lift_gain_lower *= p.surface_gain[1];
   if (!model_) return;
+  if (p.surface_gain[0] != 1.0 || p.surface_gain[1] != 1.0) {
+    ok_ = false;
+    error_ = "surface_gain applies to the built-in aerodynamics only (a model file has its own lateral force)";
+    return;
+  }
   ok_ = wm_.Configure(*model_, &error_);
   for (const VariableInfo& v : model_->auxiliary) {
     if (v.name == "vbat") aux_map_.push_back(0);

@@ -76,6 +76,7 @@ struct DragParams {  // body axes, against the airspeed
 // The defaults are the nominal plant, data/plant.json (tests/plant_file_test.cc holds them equal).
 struct PlantParams {
   AeroParams aero;  // aero.rotor_gain is the plant file's "rotor_gain"
+  std::array<double, 2> surface_gain = {1.0, 1.0};  // lift of the upper / lower surfaces (built-in aero)
   std::shared_ptr<const ModelFile> aero_model;  // set: the aerodynamics are this model file's
   MassProperties body{1.85, Vec3(0.021, 0.019, 0.016).asDiagonal()};  // without payload
   Vec3 cg_offset = Vec3::Zero();  // body frame, from the point the wrench is given about, m

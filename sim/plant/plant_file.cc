@@ -118,7 +118,7 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
   PlantParams& p = out->params;
   r.Keys(doc, {}, {"format", "version", "comment", "provenance", "aero", "mass_kg", "inertia_kgm2", "cg_offset_m",
                    "rotor_gain", "motor_tau_s", "servo_tau_s", "servo_rate_dps", "drag", "ground_effect", "wind_mps",
-                   "battery", "gravity_mps2"});
+                   "battery", "gravity_mps2", "surface_gain"});
   if (!r.ok()) return false;
   if (!doc.contains("format") || doc["format"] != kPlantFormat)
     r.Fail({"format"}, std::string("not a plant file (expected \"format\": \"") + kPlantFormat + "\")");
@@ -145,6 +145,7 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
   p.body.inertia = inertia.asDiagonal();
   r.Array(doc, {}, "cg_offset_m", 3, -0.5, 0.5, &p.cg_offset);
   r.Array(doc, {}, "rotor_gain", 2, 0.0, 5.0, &p.aero.rotor_gain);
+  r.Array(doc, {}, "surface_gain", 2, 0.0, 5.0, &p.surface_gain);
   r.Array(doc, {}, "motor_tau_s", 2, 1e-4, 2.0, &p.motor_tau_s);
   r.Array(doc, {}, "servo_tau_s", 4, 1e-4, 2.0, &p.servo_tau_s);
   r.Number(doc, {}, "servo_rate_dps", 1.0, 1e5, &p.servo_rate_dps);
@@ -268,6 +269,7 @@ std::string PlantFileJson(const PlantFile& f) {
   j["inertia_kgm2"] = Arr(in.data(), 3);
   j["cg_offset_m"] = Arr(p.cg_offset.data(), 3);
   j["rotor_gain"] = Arr(p.aero.rotor_gain.data(), 2);
+  j["surface_gain"] = Arr(p.surface_gain.data(), 2);
   j["motor_tau_s"] = Arr(p.motor_tau_s.data(), 2);
   j["servo_tau_s"] = Arr(p.servo_tau_s.data(), 4);
   j["servo_rate_dps"] = p.servo_rate_dps;
