@@ -1,6 +1,7 @@
 # libFuzzer harnesses for the parsers that read untrusted bytes: Net F/T RDT datagrams, serial
 # F/T and actuator frames, thrust-stand exports, the canonical CSV reader (whole and streaming,
-# with the streaming steady-state extraction), the model file and the channel-role comments.
+# with the streaming steady-state extraction), the model file, the channel-role
+# comments, the plant file, the vehicle parameters and trajectory CSV, and the PX4 payloads.
 # Built only with clang and -DFLOAT_FUZZ=ON (see scripts/fuzz.sh). The parser sources are
 # compiled here with coverage instrumentation instead of linking the project libraries, so the
 # fuzz build does not depend on (or compile) Ceres code.
@@ -25,6 +26,8 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/ident/steady.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/atomic_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/json_text.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/json_locate.cc
+  ${CMAKE_SOURCE_DIR}/sim/plant/plant_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/model_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc)
 target_include_directories(float_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR})
@@ -34,16 +37,14 @@ find_package(Threads REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 target_link_libraries(float_fuzz_parsers PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB PkgConfig::ZSTD
                       Threads::Threads)
-# One harness per line: fuzz/<name>_fuzz.cc. scripts/fuzz.sh runs every fuzz/*_fuzz.cc.
-set(FLOAT_FUZZ_HARNESSES
-  rdt_record
-  serial_frame
-  stand_import
-  csv_table
-  csv_stream
-  model_file
-  roles
-)
+# Every fuzz/<name>_fuzz.cc is a harness fuzz_<name>; scripts/fuzz.sh runs them all.
+file(GLOB FLOAT_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_fuzz.cc)
+set(FLOAT_FUZZ_HARNESSES)
+foreach(src ${FLOAT_FUZZ_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "_fuzz$" "" name ${name})
+  list(APPEND FLOAT_FUZZ_HARNESSES ${name})
+endforeach()
 foreach(name ${FLOAT_FUZZ_HARNESSES})
   add_executable(fuzz_${name} ${name}_fuzz.cc)
   target_compile_options(fuzz_${name} PRIVATE ${FLOAT_FUZZ_FLAGS})

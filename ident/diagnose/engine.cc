@@ -380,7 +380,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   // Base: the model's own terms, re-fitted (a constant if it has none and is not odd).
   Eigen::MatrixXd B(n, 0);
   for (const auto& t : p.model) B = HCat(B, TermColumn(p, t.factors));
-  const bool base_constant = B.cols() == 0 && p.odd < 0;
+  const bool base_constant = B.cols() == 0 && p.odd < 0 && p.intercept;
   if (base_constant) B = Eigen::MatrixXd::Ones(n, 1);
   std::vector<bool> base_keep(B.cols(), true);  // false: replaced by an accepted supply form
   auto base_kept = [&](const std::vector<int>& drop) {
@@ -448,7 +448,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     for (size_t k = 0; k < sc.size() && checked < 5; ++k) {
       const Score& s = sc[k];
       if (s.p >= thr) break;
-      if (s.effect < opt.min_effect * noise) continue;
+      if (s.effect < opt.min_effect * noise || s.effect < opt.min_effect_abs) continue;
       ++checked;
       after = BlockedCv(with(s.h), p.y, opt.folds);
       if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
