@@ -64,7 +64,124 @@ class Reader {
   bool ok_ = true;
 };
 
+constexpr const char* kActionNames[] = {"none", "fallback-linear", "descend", "blind-descent",
+                                       "motors-off"};
+constexpr const char* kKindNames[] = {"odometry-stale", "state-invalid", "state-out-of-range",
+                                     "allocator", "link-loss", "geofence", "operator-stop"};
+
+bool ParseAction(const json& v, FailsafeAction* out) {
+  if (!v.is_string()) return false;
+  for (int i = 0; i < 5; ++i)
+    if (v == kActionNames[i]) {
+      *out = static_cast<FailsafeAction>(i);
+      return true;
+    }
+  return false;
+}
+
+void ParseFailsafe(const json& f, Reader* r, FailsafeParams* fs) {
+  r->Keys(f, "failsafe", {"comment", "odometry_timeout_s", "odometry_rate_min_hz", "link_timeout_s",
+                          "startup_timeout_s", "heartbeat_s", "state_max_speed_mps",
+                          "state_max_rate_dps", "state_max_tilt_deg", "state_detect_cycles",
+                          "geofence_min_m", "geofence_max_m", "alloc_max_failures",
+                          "alloc_overrun_share", "descent_rate_mps", "land_z_m", "descent_max_s",
+                          "blind_thrust_scale", "blind_descent_s", "end_action", "actions"});
+  r->Number(f, "odometry_timeout_s", "failsafe", 1e-3, 10.0, &fs->odometry_timeout_s);
+  r->Number(f, "odometry_rate_min_hz", "failsafe", 1.0, 1000.0, &fs->odometry_rate_min_hz);
+  r->Number(f, "link_timeout_s", "failsafe", 1e-3, 10.0, &fs->link_timeout_s);
+  r->Number(f, "startup_timeout_s", "failsafe", 0.1, 600.0, &fs->startup_timeout_s);
+  // PX4 switches to offboard only after a second of setpoints (issue 12).
+  r->Number(f, "heartbeat_s", "failsafe", 1.0, 10.0, &fs->heartbeat_s);
+  r->Number(f, "state_max_speed_mps", "failsafe", 0.1, 100.0, &fs->state_max_speed_mps);
+  r->Number(f, "state_max_rate_dps", "failsafe", 1.0, 5000.0, &fs->state_max_rate_dps);
+  r->Number(f, "state_max_tilt_deg", "failsafe", 1.0, 180.0, &fs->state_max_tilt_deg);
+  double cycles = fs->state_detect_cycles, fails = fs->alloc_max_failures;
+  r->Number(f, "state_detect_cycles", "failsafe", 1, 1000, &cycles);
+  r->Number(f, "alloc_max_failures", "failsafe", 1, 1000, &fails);
+  if (r->ok() && (cycles != std::floor(cycles) || fails != std::floor(fails)))
+    r->Fail("failsafe.state_detect_cycles and alloc_max_failures must be whole numbers");
+  fs->state_detect_cycles = static_cast<int>(cycles);
+  fs->alloc_max_failures = static_cast<int>(fails);
+  r->Vector<3>(f, "geofence_min_m", "failsafe", -1e4, 1e4, &fs->geofence_min_m);
+  r->Vector<3>(f, "geofence_max_m", "failsafe", -1e4, 1e4, &fs->geofence_max_m);
+  r->Number(f, "alloc_overrun_share", "failsafe", 1e-6, 1.0, &fs->alloc_overrun_share);
+  r->Number(f, "descent_rate_mps", "failsafe", 0.05, 3.0, &fs->descent_rate_mps);
+  r->Number(f, "land_z_m", "failsafe", -1e4, 1e4, &fs->land_z_m);
+  r->Number(f, "descent_max_s", "failsafe", 0.1, 600.0, &fs->descent_max_s);
+  r->Number(f, "blind_thrust_scale", "failsafe", 0.0, 1.0, &fs->blind_thrust_scale);
+  r->Number(f, "blind_descent_s", "failsafe", 0.0, 60.0, &fs->blind_descent_s);
+  if (r->ok() && f.contains("end_action")) {
+    if (!ParseAction(f["end_action"], &fs->end_action) ||
+        (fs->end_action != FailsafeAction::kDescend && fs->end_action != FailsafeAction::kMotorsOff))
+      r->Fail("failsafe.end_action must be \"descend\" or \"motors-off\"");
+  }
+  if (r->ok() && f.contains("actions")) {
+    const json& a = f["actions"];
+    r->Keys(a, "failsafe.actions", std::set<std::string>(std::begin(kKindNames), std::end(kKindNames)));
+    for (int k = 0; r->ok() && k < static_cast<int>(FailsafeKind::kCount); ++k) {
+      if (!a.contains(kKindNames[k])) continue;
+      FailsafeAction act;
+      if (!ParseAction(a[kKindNames[k]], &act) || act == FailsafeAction::kNone)
+        return r->Fail(std::string("failsafe.actions.") + kKindNames[k] +
+                       " must be one of \"fallback-linear\", \"descend\", \"blind-descent\", \"motors-off\"");
+      // Without a trusted state there is nothing to descend on, and only the allocator
+      // condition has a linear allocator to fall back to.
+      const bool no_state = k == static_cast<int>(FailsafeKind::kOdometryStale) ||
+                            k == static_cast<int>(FailsafeKind::kStateInvalid) ||
+                            k == static_cast<int>(FailsafeKind::kLinkLoss);
+      if ((no_state && (act == FailsafeAction::kDescend || act == FailsafeAction::kFallbackLinear)) ||
+          (act == FailsafeAction::kFallbackLinear && k != static_cast<int>(FailsafeKind::kAllocator)))
+        return r->Fail(std::string("failsafe.actions.") + kKindNames[k] + " cannot be \"" +
+                       kActionNames[static_cast<int>(act)] + "\"" +
+                       (no_state ? " (no trusted state: use blind-descent or motors-off)" : ""));
+      fs->action[k] = act;
+    }
+  }
+}
+
+void ParsePx4Outputs(const json& o, Reader* r, Px4OutputMap* m) {
+  r->Keys(o, "px4_outputs", {"comment", "motor_index", "servo_index", "servo_full_scale_deg",
+                             "servo_sign", "motor_min"});
+  Eigen::Vector2d mi(m->motor_index[0], m->motor_index[1]);
+  Eigen::Vector4d si, fs, sg;
+  for (int i = 0; i < 4; ++i) {
+    si[i] = m->servo_index[i];
+    fs[i] = m->servo_full_scale_deg[i];
+    sg[i] = m->servo_sign[i];
+  }
+  // actuator_motors carries 12 slots, actuator_servos 8.
+  r->Vector<2>(o, "motor_index", "px4_outputs", 0, 11, &mi);
+  r->Vector<4>(o, "servo_index", "px4_outputs", 0, 7, &si);
+  r->Vector<4>(o, "servo_full_scale_deg", "px4_outputs", 1.0, 180.0, &fs);
+  r->Vector<4>(o, "servo_sign", "px4_outputs", -1.0, 1.0, &sg);
+  r->Number(o, "motor_min", "px4_outputs", 0.0, 0.5, &m->motor_min);
+  if (!r->ok()) return;
+  for (int i = 0; i < 2; ++i) {
+    if (mi[i] != std::floor(mi[i])) return r->Fail("px4_outputs.motor_index must hold whole numbers");
+    m->motor_index[i] = static_cast<int>(mi[i]);
+  }
+  if (m->motor_index[0] == m->motor_index[1]) return r->Fail("px4_outputs.motor_index entries must differ");
+  for (int i = 0; i < 4; ++i) {
+    if (si[i] != std::floor(si[i])) return r->Fail("px4_outputs.servo_index must hold whole numbers");
+    if (sg[i] != 1.0 && sg[i] != -1.0) return r->Fail("px4_outputs.servo_sign entries must be 1 or -1");
+    m->servo_index[i] = static_cast<int>(si[i]);
+    m->servo_full_scale_deg[i] = fs[i];
+    m->servo_sign[i] = sg[i];
+    for (int j = 0; j < i; ++j)
+      if (m->servo_index[j] == m->servo_index[i]) return r->Fail("px4_outputs.servo_index entries must differ");
+  }
+}
+
 }  // namespace
+
+const char* ToString(FailsafeAction a) {
+  const int i = static_cast<int>(a);
+  return i >= 0 && i < 5 ? kActionNames[i] : "?";
+}
+const char* ToString(FailsafeKind k) {
+  const int i = static_cast<int>(k);
+  return i >= 0 && i < static_cast<int>(FailsafeKind::kCount) ? kKindNames[i] : "?";
+}
 
 bool ParseVehicleParams(const std::string& text, const std::string& source, VehicleParams* out,
                         std::string* error) {
@@ -73,7 +190,7 @@ bool ParseVehicleParams(const std::string& text, const std::string& source, Vehi
   VehicleParams p;
   Reader r(source, error);
   r.Keys(doc, "vehicle", {"format", "version", "comment", "mass_kg", "inertia_kgm2", "gravity",
-                          "control_rate_hz", "geometric", "l1"});
+                          "control_rate_hz", "geometric", "l1", "failsafe", "px4_outputs"});
   if (r.ok() && doc.contains("format") && doc["format"] != "float-vehicle")
     r.Fail("format must be \"float-vehicle\"");
   r.Number(doc, "mass_kg", "vehicle", 0.05, 100.0, &p.mass_kg);
@@ -111,7 +228,31 @@ bool ParseVehicleParams(const std::string& text, const std::string& source, Vehi
     r.Vector<6>(l, "cutoff_hz", "l1", 1e-3, 1e3, &p.l1.cutoff_hz);
     r.Vector<6>(l, "sigma_limit", "l1", 0.0, 1e3, &p.l1.sigma_limit);
   }
+  if (r.ok() && doc.contains("failsafe")) ParseFailsafe(doc["failsafe"], &r, &p.failsafe);
+  if (r.ok() && doc.contains("px4_outputs")) ParsePx4Outputs(doc["px4_outputs"], &r, &p.px4_outputs);
   if (!r.ok()) return false;
+  const FailsafeParams& fs = p.failsafe;
+  const double period = 1.0 / p.control_rate_hz;
+  for (int i = 0; i < 3; ++i)
+    if (!(fs.geofence_min_m[i] < fs.geofence_max_m[i])) {
+      *error = source + ": failsafe.geofence_min_m[" + std::to_string(i) + "] must be below geofence_max_m";
+      return false;
+    }
+  if (fs.odometry_timeout_s < 2 * period || fs.link_timeout_s < 2 * period) {
+    *error = source + ": failsafe.odometry_timeout_s and link_timeout_s must be at least two control periods (" +
+             std::to_string(2 * period) + " s)";
+    return false;
+  }
+  if (fs.odometry_rate_min_hz > p.control_rate_hz * 10) {
+    *error = source + ": failsafe.odometry_rate_min_hz is implausibly high for the control rate";
+    return false;
+  }
+  // Gains of zero make the position or attitude loop open: refuse rather than fly it.
+  for (int i = 0; i < 3; ++i)
+    if (p.gains.kp[i] <= 0 || p.gains.kv[i] <= 0 || p.gains.kr[i] <= 0) {
+      *error = source + ": geometric.kp, kv and kr must be positive (a zero gain opens the loop)";
+      return false;
+    }
   const double nyquist = p.control_rate_hz / 2;
   for (int i = 0; i < 6; ++i)
     if (p.l1.cutoff_hz[i] >= nyquist) {

@@ -4,12 +4,18 @@
 // Loading may allocate and reports errors naming the file (and line:column for JSON syntax);
 // the controller reads these once at Configure().
 //
+// "failsafe" (FailsafeParams: s, Hz, m/s, deg/s, deg, m; actions by name) and "px4_outputs"
+// (Px4OutputMap of runtime/loop/vehicle_link.h) are checked for consistency: indices in range
+// and distinct, geofence min < max, timeouts longer than one control period.
+//
 // Units: kg, kg*m^2, 1/s for position/velocity/attitude gains, N*m*s/rad (P), N*m/rad (I),
 // N*m*s^2/rad (D), rad/s for L1 predictor poles, Hz for filter cutoffs.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <string>
+
+#include "runtime/loop/vehicle_link.h"
 
 namespace flt {
 
@@ -43,6 +49,61 @@ struct L1Params {
   }
 };
 
+// What the 100 Hz loop does when a failsafe fires (runtime/loop, README "Failsafes").
+enum class FailsafeAction : uint8_t {
+  kNone = 0,
+  kFallbackLinear,  // swap to the linear allocator (then descend if that fails too)
+  kDescend,         // controlled descent in place at descent_rate_mps, motors off at land_z_m
+  kBlindDescent,    // no trusted state: level attitude, hover thrust x blind_thrust_scale,
+                    // for blind_descent_s, then motors off
+  kMotorsOff,       // motors off, surfaces centred, disarm
+};
+const char* ToString(FailsafeAction a);
+// The conditions the loop watches, in the order of the README table.
+enum class FailsafeKind : uint8_t {
+  kOdometryStale = 0,  // no odometry sample with a newer source timestamp for odometry_timeout_s
+  kStateInvalid,       // NaN/Inf in the odometry
+  kStateOutOfRange,    // speed, body rate or tilt beyond the limits for state_detect_cycles
+  kAllocator,          // allocator failed or overran for alloc_max_failures cycles in a row
+  kLinkLoss,           // flight-stack peer gone (or no status) for link_timeout_s
+  kGeofence,           // position outside [geofence_min_m, geofence_max_m]
+  kOperatorStop,       // SIGINT / SIGTERM
+  kCount
+};
+const char* ToString(FailsafeKind k);  // "odometry-stale", "state-invalid", ...
+
+// vehicle.json "failsafe": thresholds, detection times and the action per condition.
+struct FailsafeParams {
+  double odometry_timeout_s = 0.1;     // stale odometry
+  double odometry_rate_min_hz = 50.0;  // start-up check: odometry must arrive this fast
+  double link_timeout_s = 0.3;         // link loss
+  double startup_timeout_s = 30.0;     // link + odometry + offboard + arm must happen by then
+  double heartbeat_s = 1.0;            // offboard heartbeat streamed before the mode switch
+  double state_max_speed_mps = 5.0;
+  double state_max_rate_dps = 400.0;
+  double state_max_tilt_deg = 60.0;
+  int state_detect_cycles = 3;
+  Vec3 geofence_min_m = Vec3(-5, -5, -0.5);
+  Vec3 geofence_max_m = Vec3(5, 5, 5);
+  int alloc_max_failures = 3;          // consecutive failed/overrun cycles
+  double alloc_overrun_share = 0.5;    // a solve longer than this share of the cycle overruns
+  double descent_rate_mps = 0.3;
+  double land_z_m = 0.1;               // controlled descent ends (motors off) at this height
+  double descent_max_s = 20.0;         // controlled descent gives up (motors off) after this
+  double blind_thrust_scale = 0.92;    // blind descent: share of the hover thrust
+  double blind_descent_s = 3.0;
+  FailsafeAction end_action = FailsafeAction::kDescend;  // when the reference ends
+  std::array<FailsafeAction, static_cast<int>(FailsafeKind::kCount)> action = {
+      FailsafeAction::kBlindDescent,    // odometry-stale
+      FailsafeAction::kBlindDescent,    // state-invalid
+      FailsafeAction::kDescend,         // state-out-of-range
+      FailsafeAction::kFallbackLinear,  // allocator
+      FailsafeAction::kMotorsOff,       // link-loss (PX4's own offboard-loss failsafe acts)
+      FailsafeAction::kDescend,         // geofence
+      FailsafeAction::kDescend,         // operator-stop (a second signal: motors off)
+  };
+};
+
 struct VehicleParams {
   double mass_kg = 1.85;
   Mat3 inertia = Vec3(0.021, 0.019, 0.016).asDiagonal();
@@ -50,6 +111,8 @@ struct VehicleParams {
   double control_rate_hz = 100.0;
   GeometricGains gains;
   L1Params l1;
+  FailsafeParams failsafe;
+  Px4OutputMap px4_outputs;  // used only by the PX4 link (runtime/io/px4)
 };
 
 bool ParseVehicleParams(const std::string& text, const std::string& source, VehicleParams* out,

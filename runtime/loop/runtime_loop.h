@@ -1,0 +1,172 @@
+#pragma once
+// The vehicle's 100 Hz loop (float-runtime): odometry from the flight stack -> geometric
+// controller (+ L1) -> allocator (model.json) -> actuator commands, on absolute-time sleeps,
+// with the start-up state machine, the failsafes and the per-cycle log.
+//
+//   wait-link -> wait-odometry (at >= failsafe.odometry_rate_min_hz over 1 s) -> heartbeat
+//   (offboard_control_mode streamed for failsafe.heartbeat_s) -> request-offboard -> arming
+//   -> fly (t = 0 of the reference) -> [end of the reference or a failsafe] descend /
+//   blind-descent -> done (motors off, disarmed). A start-up step that does not complete
+//   within failsafe.startup_timeout_s refuses to arm, with the reason.
+//
+// Failsafes (vehicle.json "failsafe"; README "Failsafes" has the table): each condition is
+// detected as documented at FailsafeKind and acts by its configured FailsafeAction; actions
+// only escalate (fallback-linear < descend < blind-descent < motors-off). Whatever the
+// controller returns, the published command is finite and within the actuator limits.
+//
+// Configure() may allocate (start-up checks of the model and the parameters happen there,
+// false + the reason); Cycle() never allocates, never throws, and keeps going on a status.
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/alloc/allocator.h"
+#include "runtime/control/flight_controller.h"
+#include "runtime/loop/log_writer.h"
+#include "runtime/loop/loop_clock.h"
+#include "runtime/loop/reference.h"
+#include "runtime/loop/timing_stats.h"
+#include "runtime/loop/vehicle_link.h"
+
+namespace flt {
+
+enum class LoopPhase : uint8_t {
+  kWaitLink = 0,
+  kWaitOdometry,
+  kHeartbeat,
+  kRequestOffboard,
+  kArming,
+  kFly,
+  kDescend,
+  kBlindDescent,
+  kDone,
+  kRefused,
+};
+const char* ToString(LoopPhase p);
+
+using AllocatorMaker = std::function<std::unique_ptr<Allocator>(
+    const std::string& backend, const ModelFile& model, const AllocatorConfig& config, std::string* error)>;
+
+struct LoopConfig {
+  ControllerKind kind;          // e.g. ParseControllerKind("proposed")
+  std::string backend = "fast";  // nonlinear allocator backend
+  VehicleParams params;
+  ModelFile model;
+  TrajectoryReference reference;
+  double duration_s = -1;       // > 0: stop the reference after this long
+  // Allocator deadline as on the vehicle; off (iteration budget only) for deterministic
+  // simulated-time runs, as float-sim run does.
+  bool allocator_deadline = true;
+  AllocatorMaker make_allocator;  // empty: MakeAllocator (tests wrap it to inject failures)
+  std::string log_path;           // empty: no flight log
+  LogWriterOptions log;
+  std::vector<std::string> log_comments;
+  bool realtime = false;         // try SCHED_FIFO + mlockall in Run()
+  int realtime_priority = 80;
+  // Operator stop requests (SIGINT/SIGTERM handler increments it): 1 = the operator-stop
+  // action, 2 or more = motors off now.
+  const std::atomic<int>* stop_requests = nullptr;
+};
+
+struct FailsafeEvent {
+  FailsafeKind kind = FailsafeKind::kCount;
+  double t_detect_s = 0;  // seconds from the start of the reference
+  FailsafeAction action = FailsafeAction::kNone;
+};
+
+struct LoopSummary {
+  std::string status = "not-run";  // success | failsafe | stopped | refused | error
+  std::string reason;              // why, unless success
+  std::string scheduling;          // SCHED_FIFO or why not
+  uint64_t cycles = 0, flight_cycles = 0, deadline_misses = 0;
+  double cycle_p50_us = 0, cycle_p99_us = 0, cycle_max_us = 0;
+  double jitter_p50_us = 0, jitter_p99_us = 0, jitter_max_us = 0;
+  double latency_p50_us = 0, latency_p99_us = 0, latency_max_us = 0;
+  double alloc_share = 0, alloc_share_max = 0;  // solve time / control period (flight cycles)
+  double flight_s = 0;
+  uint64_t log_rows = 0, log_rows_dropped = 0;
+  std::vector<FailsafeEvent> failsafes;
+};
+// The summary JSON of DESIGN.md ("float-runtime ... --json FILE"), plus extensions.
+std::string LoopSummaryJson(const LoopSummary& s);
+
+class RuntimeLoop {
+ public:
+  RuntimeLoop();
+  ~RuntimeLoop();
+  // Start-up checks of the model and the parameters (the link and the odometry rate are
+  // checked by the state machine). false + the reason: refused to arm.
+  bool Configure(const LoopConfig& config, VehicleLink* link, LoopClock* clock, std::string* error);
+  // One cycle scheduled at `scheduled_us` on the loop clock. false once done (or refused).
+  bool Cycle(uint64_t scheduled_us) noexcept;
+  // Cycles at the control rate until done; closes the log; fills the summary.
+  const LoopSummary& Run();
+  // Closes the log and finalises the summary (Run() calls it).
+  const LoopSummary& Finish();
+
+  LoopPhase phase() const { return phase_; }
+  const LinkActuators& last_command() const { return cmd_; }
+  const LoopSummary& summary() const { return sum_; }
+  const Vec6& hover_command() const { return u_hover_; }
+  const ActuatorLimits& limits() const { return limits_; }
+  bool using_fallback() const { return use_fallback_; }
+
+ private:
+  void Fire(FailsafeKind k, uint64_t now) noexcept;
+  void Escalate(FailsafeAction a, uint64_t now) noexcept;
+  void Refuse(const char* reason) noexcept;
+  bool OdometryValid(const LinkOdometry& o) const noexcept;
+  void FlyStep(uint64_t now) noexcept;
+  void ClampCommand(Vec6* u) const noexcept;
+  void LogRow(uint64_t now, double cycle_us, double jitter_us, double latency_us, bool miss) noexcept;
+  double RefTime(uint64_t now) const noexcept;
+
+  LoopConfig cfg_;
+  VehicleLink* link_ = nullptr;
+  LoopClock* clock_ = nullptr;
+  FlightController ctrl_, fallback_;
+  bool have_fallback_ = false, use_fallback_ = false;
+  ActuatorLimits limits_;
+  Vec6 u_hover_ = Vec6::Zero(), u_blind_ = Vec6::Zero(), u_prev_ = Vec6::Zero();
+  uint64_t period_us_ = 10000;
+  double ref_duration_s_ = 0;
+
+  LoopPhase phase_ = LoopPhase::kWaitLink;
+  uint64_t loop_start_us_ = 0, phase_start_us_ = 0, last_command_sent_us_ = 0, t0_us_ = 0;
+  bool started_ = false;
+  // Odometry and link bookkeeping.
+  LinkOdometry odom_;
+  LinkStatus status_;
+  bool have_odom_ = false, have_status_ = false, odom_fresh_ = false;
+  uint64_t last_odom_new_us_ = 0, last_link_ok_us_ = 0, rate_window_us_ = 0;
+  int rate_count_ = 0;
+  double measured_rate_hz_ = 0;
+  // Failsafe state.
+  FailsafeAction mode_ = FailsafeAction::kNone;
+  int active_kind_ = -1;
+  std::array<bool, static_cast<int>(FailsafeKind::kCount)> fired_{};
+  int range_count_ = 0, fence_count_ = 0, alloc_fail_count_ = 0;
+  uint64_t mode_start_us_ = 0;
+  Vec3 descent_origin_ = Vec3::Zero();
+  double descent_z0_ = 0;
+  Mat3 descent_R_ = Mat3::Identity();
+  bool disarm_sent_ = false;
+  // Outputs and figures.
+  LinkActuators cmd_;
+  ControlOutput co_;
+  ControlReference ref_;
+  ControlStatus cs_ = ControlStatus::kNotConfigured;
+  TimingHistogram cycle_h_, jitter_h_, latency_h_;
+  double alloc_share_sum_ = 0;
+  LoopSummary sum_;
+  LogWriter log_;
+  std::array<double, kLogMaxColumns> row_{};
+  int n_base_cols_ = 0;
+  bool finished_ = false, computed_ = false, flew_ = false;
+  const char* refuse_reason_ = nullptr;
+  char reason_buf_[256] = {};
+};
+
+}  // namespace flt
