@@ -189,6 +189,8 @@ void RuntimeLoop::Escalate(FailsafeAction a, uint64_t now) noexcept {
   if (a == FailsafeAction::kDescend) {
     descent_origin_ = odom_.p;
     descent_z0_ = odom_.p.z();
+    descent_v0_ = odom_.v;
+    descent_v0_.z() = 0;
     // Level, keeping the heading of the reference.
     const Vec3 x = ref_.R.col(0);
     descent_R_ = Eigen::AngleAxisd(std::atan2(x.y(), x.x()), Vec3::UnitZ()).toRotationMatrix();
@@ -238,10 +240,17 @@ void RuntimeLoop::FlyStep(uint64_t now) noexcept {
       mode_ = FailsafeAction::kMotorsOff;
       return;
     }
-    ref_.p = descent_origin_;
-    ref_.p.z() = std::max(descent_z0_ - fs.descent_rate_mps * td, fs.land_z_m - 0.5);
-    ref_.v = Vec3(0, 0, ref_.p.z() > fs.land_z_m - 0.5 ? -fs.descent_rate_mps : 0.0);
-    ref_.a.setZero();
+    // From the state at entry, without a step: the horizontal velocity decays to zero and
+    // the sink rate builds up to descent_rate_mps with time constant tau (C1 at entry).
+    constexpr double tau = 0.5;
+    const double e = std::exp(-td / tau);
+    const double sink = fs.descent_rate_mps * (td - tau * (1 - e));  // integral of rate (1 - e)
+    ref_.p = descent_origin_ + descent_v0_ * tau * (1 - e);
+    ref_.p.z() = std::max(descent_z0_ - sink, fs.land_z_m - 0.5);
+    ref_.v = descent_v0_ * e;
+    ref_.v.z() = ref_.p.z() > fs.land_z_m - 0.5 ? -fs.descent_rate_mps * (1 - e) : 0.0;
+    ref_.a = -descent_v0_ * e / tau;
+    ref_.a.z() = -fs.descent_rate_mps * e / tau;
     ref_.R = descent_R_;
   }
   ControlState x;

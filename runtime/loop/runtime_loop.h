@@ -149,7 +149,7 @@ class RuntimeLoop {
   std::array<bool, static_cast<int>(FailsafeKind::kCount)> fired_{};
   int range_count_ = 0, fence_count_ = 0, alloc_fail_count_ = 0;
   uint64_t mode_start_us_ = 0;
-  Vec3 descent_origin_ = Vec3::Zero();
+  Vec3 descent_origin_ = Vec3::Zero(), descent_v0_ = Vec3::Zero();
   double descent_z0_ = 0;
   Mat3 descent_R_ = Mat3::Identity();
   bool disarm_sent_ = false;
