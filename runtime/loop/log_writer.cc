@@ -94,12 +94,14 @@ bool LogWriter::Drain(std::string* buf) {
 void LogWriter::Run() {
   std::string buf;
   buf.reserve(1 << 16);
-  auto last_sync = std::chrono::steady_clock::now();
-  const auto flush = std::chrono::duration<double>(opt_.flush_s);
+  auto last_sync = std::chrono::steady_clock::now(), last_flush = last_sync;
   while (!stop_.load()) {
-    std::this_thread::sleep_for(flush);
-    Drain(&buf);
+    // Short naps so that Close() never waits a whole flush period.
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_flush).count() < opt_.flush_s) continue;
+    last_flush = now;
+    Drain(&buf);
     if (std::chrono::duration<double>(now - last_sync).count() >= opt_.sync_s) {
       ::fdatasync(fd_);
       last_sync = now;
