@@ -54,6 +54,9 @@ bool LogWriter::Open(const std::string& path, const std::vector<std::string>& co
 bool LogWriter::Push(const double* row) noexcept {
   if (fd_ < 0) return false;
   const uint64_t h = head_.load(std::memory_order_relaxed);
+  while (opt_.wait_when_full && !io_error_.load() &&
+         h - tail_.load(std::memory_order_acquire) >= static_cast<uint64_t>(opt_.capacity_rows))
+    std::this_thread::yield();
   if (h - tail_.load(std::memory_order_acquire) >= static_cast<uint64_t>(opt_.capacity_rows)) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return false;

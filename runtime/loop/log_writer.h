@@ -21,6 +21,9 @@ struct LogWriterOptions {
   double flush_s = 0.1;
   double sync_s = 0.5;
   int capacity_rows = 1024;  // ~10 s at 100 Hz
+  // Simulated time only (the in-process simulator runs far faster than real time): Push()
+  // waits for the writer instead of dropping. Never on the vehicle.
+  bool wait_when_full = false;
 };
 
 class LogWriter {

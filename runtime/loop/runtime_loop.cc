@@ -528,7 +528,9 @@ const LoopSummary& RuntimeLoop::Run() {
   std::string report = "SCHED_OTHER (real-time scheduling not requested)";
   if (cfg_.realtime) TryRealtimeScheduling(cfg_.realtime_priority, &report);
   sum_.scheduling = report;
-  uint64_t next = clock_->NowUs();
+  // Cycles on the period grid of the loop clock (the simulator's control instants, too).
+  uint64_t next = (clock_->NowUs() + period_us_ - 1) / period_us_ * period_us_;
+  clock_->SleepUntilUs(next);
   while (Cycle(next)) {
     next += period_us_;
     const uint64_t now = clock_->NowUs();

@@ -85,6 +85,24 @@ class SimVehicleLink : public VehicleLink, public LoopClock {
   FlightTrace trace_;
 };
 
+// The simulator paced by the wall clock (float-runtime --link sim --paced): the loop sleeps
+// on CLOCK_MONOTONIC as on the vehicle, the plant is stepped to each wake-up time first, so
+// jitter, cycle time and odometry-to-command latency are the host's real figures.
+class PacedSimClock : public LoopClock {
+ public:
+  explicit PacedSimClock(SimVehicleLink* sim) : sim_(sim) { offset_ = wall_.NowUs() - sim->NowUs(); }
+  uint64_t NowUs() noexcept override { return wall_.NowUs() - offset_; }
+  void SleepUntilUs(uint64_t t_us) noexcept override {
+    sim_->SleepUntilUs(t_us);
+    wall_.SleepUntilUs(t_us + offset_);
+  }
+
+ private:
+  SimVehicleLink* sim_;
+  MonotonicClock wall_;
+  uint64_t offset_ = 0;
+};
+
 // The scenario's reference sampled at rate_hz over its duration (float-runtime --reference
 // SCENARIO).
 bool ScenarioTrajectory(const Scenario& sc, double rate_hz, TrajectoryReference* out, std::string* error);
