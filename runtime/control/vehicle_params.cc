@@ -14,7 +14,8 @@ using nlohmann::json;
 
 class Reader {
  public:
-  Reader(const std::string& source, std::string* error) : source_(source), error_(error) {}
+  Reader(const std::string& source, std::string_view text, std::string* error)
+      : source_(source), text_(text), error_(error) {}
   bool ok() const { return ok_; }
 
   // Rejects keys a section does not know: a misspelt gain must not silently fall back.
@@ -52,14 +53,32 @@ class Reader {
     }
     *out = r;
   }
+  // The message starts with the dotted path of the offending key (or "unknown key 'path'"):
+  // the error names the line and column of that key in the text, found by walking the path.
   void Fail(const std::string& msg) {
     if (!ok_) return;
     ok_ = false;
-    *error_ = source_ + ": " + msg;
+    std::string path = msg.substr(0, msg.find(' '));
+    if (msg.rfind("unknown key '", 0) == 0) path = msg.substr(13, msg.find('\'', 13) - 13);
+    size_t at = std::string::npos, from = 0;
+    for (size_t b = 0; b <= path.size();) {
+      size_t e = path.find('.', b);
+      if (e == std::string::npos) e = path.size();
+      std::string part = path.substr(b, e - b);
+      part = part.substr(0, part.find('['));
+      b = e + 1;
+      if (part.empty() || (part == "vehicle" && at == std::string::npos)) continue;
+      const size_t f = text_.find("\"" + part + "\"", from);
+      if (f == std::string::npos) break;
+      at = f;
+      from = f + part.size() + 2;
+    }
+    *error_ = (at == std::string::npos ? source_ : JsonPosition(text_, source_, at)) + ": " + msg;
   }
 
  private:
   std::string source_;
+  std::string_view text_;
   std::string* error_;
   bool ok_ = true;
 };
@@ -188,7 +207,7 @@ bool ParseVehicleParams(const std::string& text, const std::string& source, Vehi
   json doc;
   if (!ParseJsonText(text, source, &doc, error)) return false;
   VehicleParams p;
-  Reader r(source, error);
+  Reader r(source, text, error);
   r.Keys(doc, "vehicle", {"format", "version", "comment", "mass_kg", "inertia_kgm2", "gravity",
                           "control_rate_hz", "geometric", "l1", "failsafe", "px4_outputs"});
   if (r.ok() && doc.contains("format") && doc["format"] != "float-vehicle")
@@ -235,22 +254,23 @@ bool ParseVehicleParams(const std::string& text, const std::string& source, Vehi
   const double period = 1.0 / p.control_rate_hz;
   for (int i = 0; i < 3; ++i)
     if (!(fs.geofence_min_m[i] < fs.geofence_max_m[i])) {
-      *error = source + ": failsafe.geofence_min_m[" + std::to_string(i) + "] must be below geofence_max_m";
+      r.Fail("failsafe.geofence_min_m[" + std::to_string(i) + "] must be below geofence_max_m");
       return false;
     }
   if (fs.odometry_timeout_s < 2 * period || fs.link_timeout_s < 2 * period) {
-    *error = source + ": failsafe.odometry_timeout_s and link_timeout_s must be at least two control periods (" +
-             std::to_string(2 * period) + " s)";
+    r.Fail(std::string(fs.odometry_timeout_s < 2 * period ? "failsafe.odometry_timeout_s" : "failsafe.link_timeout_s") +
+           " must be at least two control periods (" + std::to_string(2 * period) + " s)");
     return false;
   }
   if (fs.odometry_rate_min_hz > p.control_rate_hz * 10) {
-    *error = source + ": failsafe.odometry_rate_min_hz is implausibly high for the control rate";
+    r.Fail("failsafe.odometry_rate_min_hz is implausibly high for the control rate");
     return false;
   }
   // Gains of zero make the position or attitude loop open: refuse rather than fly it.
   for (int i = 0; i < 3; ++i)
     if (p.gains.kp[i] <= 0 || p.gains.kv[i] <= 0 || p.gains.kr[i] <= 0) {
-      *error = source + ": geometric.kp, kv and kr must be positive (a zero gain opens the loop)";
+      r.Fail(std::string("geometric.") + (p.gains.kp[i] <= 0 ? "kp" : p.gains.kv[i] <= 0 ? "kv" : "kr") +
+             " must be positive in every axis (a zero gain opens the loop)");
       return false;
     }
   const double nyquist = p.control_rate_hz / 2;
