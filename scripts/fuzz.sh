@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FUZZ_SECONDS="${FUZZ_SECONDS:-30}"
-FUZZ_TARGETS="${FUZZ_TARGETS:-rdt_record serial_frame stand_import csv_table model_file}"
+FUZZ_TARGETS="${FUZZ_TARGETS:-rdt_record serial_frame stand_import csv_table model_file trajectory_csv vehicle_params}"
 # clang and its sanitizer/libFuzzer runtime (Debian 12: clang 14).
 FLOAT_EXTRA_PACKAGES="clang libclang-rt-14-dev ${FLOAT_EXTRA_PACKAGES:-}" ./scripts/setup.sh
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
@@ -26,6 +26,7 @@ for t in $FUZZ_TARGETS; do
   case "$t" in
     model_file) cp -n data/model.json "$corpus"/ ;;
     csv_table) head -c 4000 data/bench_log.csv >"$corpus"/bench_log_head.csv ;;
+    vehicle_params) cp -n data/vehicle.json "$corpus"/ ;;
   esac
   echo "fuzz: $t for ${FUZZ_SECONDS}s"
   if ! ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
