@@ -123,6 +123,11 @@ int main(int argc, char** argv) {
     if (!sim::ScenarioTrajectory(scenario, cfg.params.control_rate_hz, &cfg.reference, &err)) return fail(err);
   }
 
+  if (duration > 0) {  // the simulator's metrics cover the reference that is flown
+    scenario.duration_s = std::min(scenario.duration_s, duration);
+    scenario.eval_end_s = std::min(scenario.eval_end_s, duration);
+  }
+
   // The link (and its clock).
   std::unique_ptr<VehicleLink> dds;
   sim::SimVehicleLink simlink;
