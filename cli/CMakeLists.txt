@@ -1,3 +1,4 @@
+if(NOT FLOAT_RUNTIME_ONLY)
 # float-ident: every cli/ident_*.cc registers its subcommands (FLT_REGISTER_COMMAND).
 file(GLOB FLOAT_IDENT_CMDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ident_*.cc)
 add_executable(float-ident float_ident_main.cc common.cc ${FLOAT_IDENT_CMDS})
@@ -14,6 +15,7 @@ foreach(dir ${FLOAT_OTHER_TOOLS})
     target_link_libraries(${tool} PRIVATE float_ident float_sim float_runtime CLI11::CLI11)
   endif()
 endforeach()
+endif()
 # The vehicle binary: runtime + sim (in-process simulator link, scenarios), no Ceres.
 file(GLOB FLOAT_RUNTIME_CLI_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/float-runtime/*.cc)
 add_executable(float-runtime ${FLOAT_RUNTIME_CLI_SRCS} common.cc)

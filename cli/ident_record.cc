@@ -7,7 +7,7 @@
 #include "ident/bench/recorder.h"
 #include "ident/bench/sim_bench.h"
 #include "ident/io/sha256.h"
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 #include "ident/sensors/sensor_uri.h"
 #include "runtime/io/atomic_file.h"
 
@@ -25,7 +25,7 @@ static void AddRecordCommand(CLI::App& app, int* status) {
       "                                from the device's calibration page (netftapi2.xml: cfgcpf, cfgcpt)\n"
       "           bota:/dev/ttyUSB0[@BAUD]  Bota-style binary serial frames (CRC-16/X-25)\n"
       "Actuators: udp://HOST:PORT or serial:/dev/ttyX[@BAUD], FLOAT actuator frames (see\n"
-      "           ident/sensors/actuator_link.h); the sink acknowledges every command.\n"
+      "           runtime/io/actuator_link.h); the sink acknowledges every command.\n"
       "Per setpoint: command, settle --settle s, record --record s, summarise. The raw samples go to\n"
       "-o (appended and flushed as they come), one summary row per setpoint to --summary (default\n"
       "<output>.summary.csv, a steady bench log for 'fit'). Packet loss, reordering, duplicates,\n"

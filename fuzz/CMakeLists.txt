@@ -14,8 +14,8 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/ident/sensors/ft_sensor.cc
   ${CMAKE_SOURCE_DIR}/ident/sensors/netft_rdt.cc
   ${CMAKE_SOURCE_DIR}/ident/sensors/bota_serial.cc
-  ${CMAKE_SOURCE_DIR}/ident/sensors/actuator_link.cc
-  ${CMAKE_SOURCE_DIR}/ident/sensors/io_fd.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/actuator_link.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/io_fd.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_table.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_import.cc
   ${CMAKE_SOURCE_DIR}/ident/io/bench_log.cc

@@ -3,9 +3,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 #include "ident/sensors/bota_serial.h"
-#include "ident/sensors/wire.h"
+#include "runtime/io/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;

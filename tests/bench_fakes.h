@@ -18,8 +18,8 @@
 #include <thread>
 #include <vector>
 
-#include "ident/sensors/actuator_link.h"
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/actuator_link.h"
+#include "runtime/io/io_fd.h"
 #include "ident/sensors/netft_rdt.h"
 
 namespace flt::test {

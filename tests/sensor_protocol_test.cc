@@ -4,11 +4,11 @@
 #include <pty.h>
 #include <unistd.h>
 
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 #include "ident/sensors/bota_serial.h"
 #include "ident/sensors/netft_rdt.h"
 #include "ident/sensors/sensor_uri.h"
-#include "ident/sensors/wire.h"
+#include "runtime/io/wire.h"
 #include "tests/bench_fakes.h"
 #include "tests/test_util.h"
 

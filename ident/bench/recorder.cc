@@ -10,7 +10,7 @@
 #include <set>
 
 #include "ident/io/bench_log.h"
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/io_fd.h"
 #include "runtime/io/atomic_file.h"
 #include "runtime/io/csv_table.h"
 

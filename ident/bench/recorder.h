@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "ident/bench/plan.h"
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 #include "ident/sensors/ft_sensor.h"
 
 namespace flt {

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/io_fd.h"
 
 namespace flt {
 

@@ -9,7 +9,7 @@
 #include <random>
 #include <string>
 
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 #include "ident/sensors/ft_sensor.h"
 #include "sim/aero/float_aero.h"
 

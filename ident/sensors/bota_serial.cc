@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "ident/sensors/io_fd.h"
-#include "ident/sensors/wire.h"
+#include "runtime/io/io_fd.h"
+#include "runtime/io/wire.h"
 
 namespace flt {
 

@@ -1,7 +1,7 @@
 #include "ident/sensors/sensor_uri.h"
 
 #include "ident/sensors/bota_serial.h"
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/io_fd.h"
 #include "ident/sensors/netft_rdt.h"
 
 namespace flt {

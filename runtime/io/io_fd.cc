@@ -1,4 +1,4 @@
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/io_fd.h"
 
 #include <fcntl.h>
 #include <netdb.h>

@@ -1,7 +1,7 @@
 #pragma once
 // The actuator driver layer: how commands u = [eta1, eta2, theta1, theta2, delta1, delta2]
-// (throttle fraction 0..1, deflections in degrees) reach the hardware. The bench recorder uses
-// it now; the interface is the one the runtime loop will use (Send never allocates, never
+// (throttle fraction 0..1, deflections in degrees) reach the hardware. The bench recorder
+// and the vehicle share this one driver (runtime/io: Send never allocates, never
 // throws, always returns a status; it depends on nothing but the C library).
 //
 // Wire protocol "FLOAT actuator frame" v1 (little-endian), the same bytes over UDP (one frame

@@ -1,4 +1,4 @@
-#include "ident/sensors/actuator_link.h"
+#include "runtime/io/actuator_link.h"
 
 #include <sys/socket.h>
 #include <unistd.h>
@@ -7,8 +7,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "ident/sensors/io_fd.h"
-#include "ident/sensors/wire.h"
+#include "runtime/io/io_fd.h"
+#include "runtime/io/wire.h"
 
 namespace flt {
 

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Cross-builds the vehicle binary float-runtime for aarch64 (e.g. the Jetson companion
+# computer) with Debian multiarch, and smoke-runs `float-runtime --help` under qemu-user, so the
+# vehicle build is known to work. Runtime-only configuration (-DFLOAT_RUNTIME_ONLY=ON): no
+# Ceres, no OpenSSL, no gnuplot, no tests. Slow (a full compile); kept out of CI.
+#   Needs root (or sudo) to install: g++-aarch64-linux-gnu, qemu-user, the arch-independent
+#   headers (libeigen3-dev, nlohmann-json3-dev, libcli11-dev) and coinor-libipopt-dev:arm64.
+#   Output: build-aarch64/bin/float-runtime (ELF aarch64).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  $SUDO dpkg --add-architecture arm64
+  $SUDO apt-get update -qq
+fi
+need=(g++-aarch64-linux-gnu qemu-user cmake pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev coinor-libipopt-dev:arm64)
+missing=()
+for p in "${need[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+mkdir -p build-aarch64
+cat >build-aarch64/toolchain.cmake <<'TC'
+set(CMAKE_SYSTEM_NAME Linux)
+set(CMAKE_SYSTEM_PROCESSOR aarch64)
+set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
+set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
+# Target libraries from the multiarch tree; headers-only packages (Eigen, JSON, CLI11) and
+# their CMake configs from /usr/share.
+set(CMAKE_FIND_ROOT_PATH /usr/aarch64-linux-gnu /usr/lib/aarch64-linux-gnu)
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
+set(CMAKE_LIBRARY_ARCHITECTURE aarch64-linux-gnu)
+set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig)
+TC
+cmake -S . -B build-aarch64 -DCMAKE_BUILD_TYPE=Release -DFLOAT_RUNTIME_ONLY=ON \
+  -DCMAKE_TOOLCHAIN_FILE="$PWD/build-aarch64/toolchain.cmake" >/dev/null
+cmake --build build-aarch64 -j"$(nproc)" --target float-runtime
+file build-aarch64/bin/float-runtime 2>/dev/null || true
+echo "cross-aarch64: smoke run under qemu-aarch64"
+qemu-aarch64 -L /usr/aarch64-linux-gnu build-aarch64/bin/float-runtime --help | head -5
+echo "cross-aarch64: ok (build-aarch64/bin/float-runtime)"
