@@ -20,3 +20,8 @@ endif()
 file(GLOB FLOAT_RUNTIME_CLI_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/float-runtime/*.cc)
 add_executable(float-runtime ${FLOAT_RUNTIME_CLI_SRCS} common.cc)
 target_link_libraries(float-runtime PRIVATE float_sim float_runtime CLI11::CLI11)
+# --link dds: the PX4 DDS link when its library is part of the build (runtime/io/px4).
+if(TARGET float_px4)
+  target_link_libraries(float-runtime PRIVATE float_px4)
+  target_compile_definitions(float-runtime PRIVATE FLOAT_HAVE_PX4=1)
+endif()

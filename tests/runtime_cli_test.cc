@@ -72,10 +72,15 @@ TEST(FloatRuntimeCli, UnknownReferenceAndMissingDdsLinkAreClearErrors) {
   test::RunResult r = test::RunTool("float-runtime", Args("--reference nowhere"));
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.out.find("nowhere"), std::string::npos) << r.out;
-  r = test::RunTool("float-runtime", "--model " + kData + "model.json --params " + kData +
-                                         "vehicle.json --reference long-hover --link dds --domain 7");
-  EXPECT_NE(r.status, 0);
-  EXPECT_NE(r.out.find("--link"), std::string::npos) << r.out;
+  // --link dds without a PX4 peer: refused after the start-up timeout (link not up), or, in a
+  // build without the DDS link library, refused at once saying so.
+  test::TempDir d;
+  test::WriteFile(d.file("v.json"), "{\"failsafe\": {\"startup_timeout_s\": 1}}");
+  r = test::RunTool("float-runtime", "--model " + kData + "model.json --params " + d.file("v.json") +
+                                         " --reference long-hover --link dds --domain 77");
+  EXPECT_TRUE((r.status == 2 && r.out.find("link not up") != std::string::npos) ||
+              (r.status == 1 && r.out.find("no PX4 DDS link") != std::string::npos))
+      << r.status << ": " << r.out;
   r = test::RunTool("float-runtime", "--help");
   EXPECT_EQ(r.status, 0);
   EXPECT_NE(r.out.find("failsafes"), std::string::npos);

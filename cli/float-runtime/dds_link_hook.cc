@@ -1,13 +1,32 @@
 #include "cli/float-runtime/dds_link_hook.h"
 
+// FLOAT_HAVE_PX4 is defined by cli/CMakeLists.txt when the float_px4 library (runtime/io/px4,
+// Fast-DDS) is part of the build; float-runtime then links it and --link dds is PX4.
+#if defined(FLOAT_HAVE_PX4)
+#include "runtime/io/px4/px4_dds.h"
+#endif
+
 namespace flt::cli {
 
-std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const VehicleParams& params, std::string* error) {
+std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const std::string& px4_version,
+                                                const VehicleParams& params, std::string* error) {
+#if defined(FLOAT_HAVE_PX4)
+  px4::Px4LinkOptions o;
+  o.domain_id = domain;
+  o.outputs = params.px4_outputs;
+  if (!px4::ParsePx4Version(px4_version.c_str(), &o.version)) {
+    *error = "--px4 '" + px4_version + "': expected 1.15 or 1.16";
+    return nullptr;
+  }
+  return px4::OpenPx4DdsLink(o, error);
+#else
   (void)domain;
+  (void)px4_version;
   (void)params;
-  *error = "this build has no PX4 DDS link yet (runtime/io/px4 is not merged); use --link sim to fly "
-           "the in-process simulator";
+  *error = "this build has no PX4 DDS link (the float_px4 library, runtime/io/px4, is not part of it); "
+           "use --link sim to fly the in-process simulator";
   return nullptr;
+#endif
 }
 
 }  // namespace flt::cli

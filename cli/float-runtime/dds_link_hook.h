@@ -1,9 +1,10 @@
 #pragma once
 // THE HOOK WHERE THE PX4 DDS LINK PLUGS IN (`float-runtime --link dds`).
-// The PX4 uXRCE-DDS implementation of VehicleLink lives in runtime/io/px4 (helper rtdds,
-// Fast-DDS). Until it is merged, MakeDdsVehicleLink() in dds_link_hook.cc refuses with a
-// message; at merge, its body calls the px4 link's factory (domain id, loopback-only
-// discovery, the vehicle parameters' px4_outputs) and nothing else in float-runtime changes.
+// The PX4 uXRCE-DDS implementation of VehicleLink lives in runtime/io/px4 (library float_px4,
+// Fast-DDS). When that library is in the build (CMake target float_px4), float-runtime links
+// it and MakeDdsVehicleLink() opens px4::OpenPx4DdsLink (domain id, loopback-only discovery,
+// the vehicle parameters' px4_outputs, the PX4 release's message layouts); without it,
+// --link dds is refused with a message.
 #include <memory>
 #include <string>
 
@@ -13,6 +14,8 @@
 namespace flt::cli {
 
 // The link to PX4 on DDS domain `domain`; nullptr + *error when it cannot be created.
-std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const VehicleParams& params, std::string* error);
+// px4_version: "1.15" or "1.16" (message layouts and the status topic differ).
+std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const std::string& px4_version,
+                                                const VehicleParams& params, std::string* error);
 
 }  // namespace flt::cli

@@ -63,6 +63,7 @@ int main(int argc, char** argv) {
   std::string model_path, params_path, reference, log_path, json_path, controller = "proposed",
                                                                     backend = "fast", link_kind = "dds";
   int domain = 0;
+  std::string px4_version = "1.16";
   double duration = -1;
   uint64_t seed = 1;
   bool short_run = false, realtime = false, paced = false;
@@ -81,6 +82,8 @@ int main(int argc, char** argv) {
   app.add_option("--link", link_kind, "dds (PX4) | sim (in-process simulator)")->capture_default_str()
       ->check(CLI::IsMember({"dds", "sim"}));
   app.add_option("--domain", domain, "DDS domain id of the PX4 agent (--link dds)")->capture_default_str();
+  app.add_option("--px4", px4_version, "PX4 release whose message layouts to speak: 1.15 | 1.16 (--link dds)")
+      ->capture_default_str();
   app.add_flag("--realtime", realtime, "run the loop SCHED_FIFO with locked memory when permitted (reported when not)");
   app.add_option("--seed", seed, "simulator noise seed (--link sim)")->capture_default_str();
   app.add_option("--fault", faults, "simulator fault KIND@T (--link sim; repeatable)");
@@ -155,7 +158,7 @@ int main(int argc, char** argv) {
     }
   } else {
     if (!faults.empty()) return fail("--fault needs --link sim (inject PX4-side faults with float-sim sitl --fault)");
-    dds = cli::MakeDdsVehicleLink(domain, cfg.params, &err);
+    dds = cli::MakeDdsVehicleLink(domain, px4_version, cfg.params, &err);
     if (!dds) return fail(err);
     link = dds.get();
     clock = &wall;

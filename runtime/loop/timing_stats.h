@@ -1,6 +1,7 @@
 #pragma once
 // Percentiles of a per-cycle duration without storing the cycles: a 1-us histogram up to
 // 100 ms (the bins are allocated once, Add() never allocates) and the exact maximum.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -24,7 +25,8 @@ class TimingHistogram {
     uint64_t seen = 0;
     for (int64_t b = 0; b < kBins; ++b) {
       seen += bins_[b];
-      if (seen >= want) return b == kBins - 1 ? max_ : static_cast<double>(b) + 0.5 > max_ ? max_ : b + 0.5;
+      // The bin's centre (never above the exact maximum); the last bin holds everything above.
+      if (seen >= want) return b == kBins - 1 ? max_ : std::min(static_cast<double>(b) + 0.5, max_);
     }
     return max_;
   }
