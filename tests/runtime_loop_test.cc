@@ -261,3 +261,24 @@ TEST(FlightLog, AFullRingDropsAndCountsInsteadOfBlocking) {
 
 }  // namespace
 }  // namespace flt
+
+namespace flt {
+namespace {
+
+TEST(TimingHistogram, PercentilesToTheMicrosecondAndTheExactMax) {
+  TimingHistogram h;
+  for (int i = 1; i <= 1000; ++i) h.Add(i);  // 1 .. 1000 us
+  h.Add(250000);                             // beyond the bins: counted, max exact
+  EXPECT_NEAR(h.Percentile(0.5), 501, 1.0);
+  EXPECT_NEAR(h.Percentile(0.99), 991, 1.0);
+  EXPECT_EQ(h.max(), 250000);
+  EXPECT_EQ(h.Percentile(1.0), 250000);
+  EXPECT_EQ(h.count(), 1001u);
+  TimingHistogram e;
+  EXPECT_EQ(e.Percentile(0.5), 0);
+  e.Add(std::nan(""));  // counts as 0, never poisons the figures
+  EXPECT_EQ(e.max(), 0);
+}
+
+}  // namespace
+}  // namespace flt
