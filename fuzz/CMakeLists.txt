@@ -15,8 +15,8 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/ident/sensors/ft_sensor.cc
   ${CMAKE_SOURCE_DIR}/ident/sensors/netft_rdt.cc
   ${CMAKE_SOURCE_DIR}/ident/sensors/bota_serial.cc
-  ${CMAKE_SOURCE_DIR}/ident/sensors/actuator_link.cc
-  ${CMAKE_SOURCE_DIR}/ident/sensors/io_fd.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/actuator_link.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/io_fd.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_table.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_import.cc
   ${CMAKE_SOURCE_DIR}/ident/diagnose/roles.cc
@@ -29,7 +29,9 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/runtime/io/json_locate.cc
   ${CMAKE_SOURCE_DIR}/sim/plant/plant_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/model_file.cc
-  ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc)
+  ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc
+  ${CMAKE_SOURCE_DIR}/runtime/loop/reference.cc
+  ${CMAKE_SOURCE_DIR}/runtime/control/vehicle_params.cc)
 target_include_directories(float_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(float_fuzz_parsers PRIVATE ${FLOAT_FUZZ_FLAGS})
 find_package(ZLIB REQUIRED)

@@ -27,6 +27,7 @@ for t in $FUZZ_TARGETS; do
   case "$t" in
     model_file) cp -n data/model.json "$corpus"/ ;;
     csv_table | csv_stream) head -c 4000 data/bench_log.csv >"$corpus"/bench_log_head.csv ;;
+    vehicle_params) cp -n data/vehicle.json "$corpus"/ ;;
   esac
   echo "fuzz: $t for ${FUZZ_SECONDS}s"
   if ! ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \

@@ -11,7 +11,7 @@
 
 #include "ident/io/bench_log.h"
 #include "ident/io/progress.h"
-#include "ident/sensors/io_fd.h"
+#include "runtime/io/io_fd.h"
 #include "runtime/io/atomic_file.h"
 #include "runtime/io/csv_table.h"
 
