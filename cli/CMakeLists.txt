@@ -9,6 +9,7 @@ foreach(dir ${FLOAT_OTHER_TOOLS})
     get_filename_component(tool ${dir} NAME)
     file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cc)
     add_executable(${tool} ${srcs} common.cc)
-    target_link_libraries(${tool} PRIVATE float_ident float_sim float_runtime CLI11::CLI11)
+    # float_px4: the PX4 DDS link (float-sim sitl, float-runtime --link dds).
+    target_link_libraries(${tool} PRIVATE float_ident float_sim float_runtime float_px4 CLI11::CLI11)
   endif()
 endforeach()

@@ -6,6 +6,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev coinor-libipopt-dev libcli11-dev nlohmann-json3-dev libssl-dev
   libgtest-dev libbenchmark-dev
+  libfastrtps-dev libfastcdr-dev  # the PX4 uXRCE-DDS link (Fast-DDS 2.9; float_px4)
   gnuplot-nox chromium fonts-dejavu-core  # reports: plotting engine; headless browser and fonts for the report tests
 )
 if [ "${FLOAT_EXTRA_PACKAGES:-}" != "" ]; then

@@ -9,6 +9,10 @@ foreach(src ${FLOAT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} test_util.cc)
   target_link_libraries(${name} PRIVATE float_ident float_sim float_runtime CLI11::CLI11 GTest::gtest GTest::gtest_main)
+  # The PX4 DDS link's tests (px4_*_test, sitl_*_test) also link Fast-DDS through float_px4.
+  if(name MATCHES "^(px4|sitl)_")
+    target_link_libraries(${name} PRIVATE float_px4)
+  endif()
   target_compile_definitions(${name} PRIVATE
     FLOAT_SHARED_DIR="${FLOAT_SHARED_DIR}"
     FLOAT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

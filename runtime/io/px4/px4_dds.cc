@@ -1,0 +1,433 @@
+#include "runtime/io/px4/px4_dds.h"
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <mutex>
+#include <vector>
+
+#include "runtime/io/px4/px4_frames.h"
+
+namespace flt::px4 {
+
+uint64_t MonotonicUs() noexcept {
+  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                   std::chrono::steady_clock::now().time_since_epoch())
+                                   .count());
+}
+
+namespace {
+
+namespace dds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+
+// One message type on the wire: our codec (px4_msgs.cc) behind Fast-DDS's TopicDataType.
+template <typename T>
+class PxType : public dds::TopicDataType {
+ public:
+  PxType(const char* name, size_t max_size, Px4Version version) : version_(version) {
+    setName(name);
+    m_typeSize = static_cast<uint32_t>(max_size);
+    m_isGetKeyDefined = false;
+  }
+  bool serialize(void* data, rtps::SerializedPayload_t* payload) override {
+    const size_t n = EncodeOne(*static_cast<const T*>(data), payload->data, payload->max_size);
+    if (n == 0) return false;
+    payload->length = static_cast<uint32_t>(n);
+    payload->encapsulation = CDR_LE;
+    return true;
+  }
+  bool deserialize(rtps::SerializedPayload_t* payload, void* data) override {
+    return Decode(payload->data, payload->length, static_cast<T*>(data));
+  }
+  std::function<uint32_t()> getSerializedSizeProvider(void*) override {
+    const uint32_t n = m_typeSize;
+    return [n] { return n; };
+  }
+  void* createData() override { return new T(); }
+  void deleteData(void* data) override { delete static_cast<T*>(data); }
+  bool getKey(void*, rtps::InstanceHandle_t*, bool) override { return false; }
+
+ private:
+  size_t EncodeOne(const T& m, uint8_t* buf, size_t cap) const {
+    if constexpr (std::is_same_v<T, VehicleStatus>) return Encode(m, version_, buf, cap);
+    else return Encode(m, buf, cap);
+  }
+  Px4Version version_;
+};
+
+// The newest sample of a topic, filled on a Fast-DDS thread, copied out by Poll.
+template <typename T>
+struct Slot {
+  std::mutex mu;
+  T value{};
+  bool fresh = false;
+  uint64_t received_us = 0, count = 0;
+  void Store(const T& v) {
+    std::lock_guard<std::mutex> g(mu);
+    value = v;
+    fresh = true;
+    received_us = MonotonicUs();
+    ++count;
+  }
+  bool Take(T* out, uint64_t* received = nullptr, uint64_t* n = nullptr) {
+    std::lock_guard<std::mutex> g(mu);
+    if (!fresh) return false;
+    *out = value;
+    if (received) *received = received_us;
+    if (n) *n = count;
+    fresh = false;
+    return true;
+  }
+};
+
+struct CommandQueue {
+  std::mutex mu;
+  VehicleCommand q[16];
+  size_t head = 0, size = 0;
+  void Push(const VehicleCommand& c) {
+    std::lock_guard<std::mutex> g(mu);
+    if (size == 16) {
+      head = (head + 1) % 16;
+      --size;
+    }
+    q[(head + size) % 16] = c;
+    ++size;
+  }
+  bool Pop(VehicleCommand* c) {
+    std::lock_guard<std::mutex> g(mu);
+    if (size == 0) return false;
+    *c = q[head];
+    head = (head + 1) % 16;
+    --size;
+    return true;
+  }
+};
+
+template <typename T>
+class ReaderListener : public dds::DataReaderListener {
+ public:
+  using Sink = std::function<void(const T&)>;  // set once; calling it does not allocate
+  explicit ReaderListener(Sink sink) : sink_(std::move(sink)) {}
+  void on_data_available(dds::DataReader* reader) override {
+    T msg;
+    dds::SampleInfo info;
+    while (reader->take_next_sample(&msg, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) sink_(msg);
+  }
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    matched.store(s.current_count);
+  }
+  std::atomic<int> matched{0};
+
+ private:
+  Sink sink_;
+};
+
+class WriterListener : public dds::DataWriterListener {
+ public:
+  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& s) override {
+    matched.store(s.current_count);
+  }
+  std::atomic<int> matched{0};
+};
+
+// A participant on loopback with its topics, readers and writers; deletes them in order.
+class Node {
+ public:
+  ~Node() {
+    if (!participant_) return;
+    for (auto& w : writers_) publisher_->delete_datawriter(w.writer);
+    for (auto& r : readers_) subscriber_->delete_datareader(r.reader);
+    if (publisher_) participant_->delete_publisher(publisher_);
+    if (subscriber_) participant_->delete_subscriber(subscriber_);
+    for (dds::Topic* t : topics_) participant_->delete_topic(t);
+    dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  }
+
+  bool Open(int domain, const std::string& name, std::string* error) {
+    if (domain < 0 || domain > 232) {
+      *error = "DDS domain id " + std::to_string(domain) + " out of range 0..232";
+      return false;
+    }
+    dds::DomainParticipantQos pq;
+    pq.name(name);
+    pq.transport().use_builtin_transports = false;
+    auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+    udp->interfaceWhiteList.push_back("127.0.0.1");
+    pq.transport().user_transports.push_back(udp);
+    rtps::Locator_t lo;
+    lo.kind = LOCATOR_KIND_UDPv4;
+    rtps::IPLocator::setIPv4(lo, "127.0.0.1");
+    // Unicast only, on 127.0.0.1 (port 0: the RTPS well-known port of the domain and
+    // participant); no multicast locators at all; the initial peer finds the other side.
+    auto& b = pq.wire_protocol().builtin;
+    b.metatrafficUnicastLocatorList.clear();
+    b.metatrafficUnicastLocatorList.push_back(lo);
+    b.metatrafficMulticastLocatorList.clear();
+    b.initialPeersList.clear();
+    b.initialPeersList.push_back(lo);
+    pq.wire_protocol().default_unicast_locator_list.clear();
+    pq.wire_protocol().default_unicast_locator_list.push_back(lo);
+    pq.wire_protocol().default_multicast_locator_list.clear();
+    participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(
+        static_cast<dds::DomainId_t>(domain), pq);
+    if (!participant_) {
+      *error = "cannot create the DDS participant on domain " + std::to_string(domain) +
+               " (loopback UDP 127.0.0.1)";
+      return false;
+    }
+    publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+    if (!publisher_ || !subscriber_) {
+      *error = "cannot create the DDS publisher/subscriber";
+      return false;
+    }
+    return true;
+  }
+
+  template <typename T>
+  dds::DataWriter* AddWriter(const TopicNames& n, size_t size, Px4Version v, bool reliable,
+                             WriterListener* listener, std::string* error) {
+    dds::Topic* t = MakeTopic<T>(n, size, v, error);
+    if (!t) return nullptr;
+    dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
+    q.reliability().kind = reliable ? dds::RELIABLE_RELIABILITY_QOS : dds::BEST_EFFORT_RELIABILITY_QOS;
+    q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+    q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+    q.history().depth = reliable ? 8 : 1;
+    q.data_sharing().off();
+    q.endpoint().history_memory_policy = rtps::PREALLOCATED_MEMORY_MODE;
+    dds::DataWriter* w = publisher_->create_datawriter(t, q, listener);
+    if (!w) *error = std::string("cannot create the DDS writer for ") + n.topic;
+    else writers_.push_back({w});
+    return w;
+  }
+
+  template <typename T>
+  dds::DataReader* AddReader(const TopicNames& n, size_t size, Px4Version v,
+                             dds::DataReaderListener* listener, int depth, std::string* error) {
+    dds::Topic* t = MakeTopic<T>(n, size, v, error);
+    if (!t) return nullptr;
+    dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
+    q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;  // matches any writer
+    q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+    q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+    q.history().depth = depth;
+    q.data_sharing().off();
+    q.endpoint().history_memory_policy = rtps::PREALLOCATED_MEMORY_MODE;
+    dds::DataReader* r = subscriber_->create_datareader(t, q, listener);
+    if (!r) *error = std::string("cannot create the DDS reader for ") + n.topic;
+    else readers_.push_back({r});
+    return r;
+  }
+
+ private:
+  template <typename T>
+  dds::Topic* MakeTopic(const TopicNames& n, size_t size, Px4Version v, std::string* error) {
+    dds::TypeSupport ts(new PxType<T>(n.type, size, v));
+    if (ts.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      *error = std::string("cannot register the DDS type ") + n.type;
+      return nullptr;
+    }
+    dds::Topic* t = participant_->create_topic(n.topic, n.type, dds::TOPIC_QOS_DEFAULT);
+    if (!t) *error = std::string("cannot create the DDS topic ") + n.topic;
+    else topics_.push_back(t);
+    return t;
+  }
+  struct W {
+    dds::DataWriter* writer;
+  };
+  struct R {
+    dds::DataReader* reader;
+  };
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  std::vector<dds::Topic*> topics_;
+  std::vector<W> writers_;
+  std::vector<R> readers_;
+};
+
+template <typename T>
+std::function<void(const T&)> StoreInto(Slot<T>* s) {
+  return [s](const T& m) { s->Store(m); };
+}
+template <typename T>
+using SlotListener = ReaderListener<T>;
+
+// ---- The runtime's end --------------------------------------------------------------------
+class Px4DdsLink final : public VehicleLink {
+ public:
+  explicit Px4DdsLink(const Px4LinkOptions& o) : opt_(o) {}
+  ~Px4DdsLink() override { node_.reset(); }  // endpoints go before the listeners
+
+  bool Open(std::string* error) {
+    node_ = std::make_unique<Node>();
+    if (!node_->Open(opt_.domain_id, opt_.participant_name, error)) return false;
+    const Px4Version v = opt_.version;
+    offboard_ = node_->AddWriter<OffboardControlMode>(kOffboardControlModeTopic, kOffboardControlModeSize, v, false, &wl_[0], error);
+    command_ = offboard_ ? node_->AddWriter<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v, true, &wl_[1], error) : nullptr;
+    motors_ = command_ ? node_->AddWriter<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v, false, &wl_[2], error) : nullptr;
+    servos_ = motors_ ? node_->AddWriter<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v, false, &wl_[3], error) : nullptr;
+    if (!servos_) return false;
+    if (!node_->AddReader<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v, &odom_l_, 1, error)) return false;
+    return node_->AddReader<VehicleStatus>(VehicleStatusTopic(v), VehicleStatusSize(v), v, &status_l_, 1, error) != nullptr;
+  }
+
+  bool Connected() const noexcept override {
+    for (const auto& w : wl_)
+      if (w.matched.load() <= 0) return false;
+    return odom_l_.matched.load() > 0 && status_l_.matched.load() > 0;
+  }
+  bool PollOdometry(LinkOdometry* out) noexcept override {
+    VehicleOdometry m;
+    uint64_t rx = 0;
+    if (!odom_.Take(&m, &rx)) return false;
+    LinkOdometry o;
+    if (!OdometryToOurs(m, &o)) return false;
+    o.received_us = rx;
+    *out = o;
+    return true;
+  }
+  bool PollStatus(LinkStatus* out) noexcept override {
+    VehicleStatus m;
+    uint64_t rx = 0;
+    if (!status_.Take(&m, &rx)) return false;
+    out->timestamp_us = m.timestamp;
+    out->received_us = rx;
+    out->armed = m.arming_state == kArmingStateArmed;
+    out->offboard = m.nav_state == kNavStateOffboard;
+    out->failsafe = m.failsafe;
+    out->nav_state = m.nav_state;
+    out->arming_state = m.arming_state;
+    return true;
+  }
+  bool PublishOffboardHeartbeat(uint64_t now_us) noexcept override {
+    OffboardControlMode m;
+    m.timestamp = now_us;
+    m.direct_actuator = true;
+    return offboard_->write(&m);
+  }
+  bool SendCommand(LinkCommand c, uint64_t now_us) noexcept override {
+    VehicleCommand m;
+    m.timestamp = now_us;
+    switch (c) {
+      case LinkCommand::kSetOffboard:
+        m.command = kCmdDoSetMode;
+        m.param1 = 1;  // MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        m.param2 = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD
+        break;
+      case LinkCommand::kArm:
+        m.command = kCmdComponentArmDisarm;
+        m.param1 = 1;
+        break;
+      case LinkCommand::kDisarm:
+        m.command = kCmdComponentArmDisarm;
+        m.param1 = 0;
+        break;
+    }
+    m.target_system = opt_.target_system;
+    m.target_component = opt_.target_component;
+    m.source_system = opt_.source_system;
+    m.source_component = opt_.source_component;
+    m.from_external = true;
+    return command_->write(&m);
+  }
+  bool PublishActuators(const LinkActuators& a) noexcept override {
+    ActuatorMotors mo;
+    ActuatorServos se;
+    ActuatorsToPx4(a, opt_.outputs, &mo, &se);
+    const bool ok_m = motors_->write(&mo);
+    const bool ok_s = servos_->write(&se);
+    return ok_m && ok_s;
+  }
+
+ private:
+  Px4LinkOptions opt_;
+  Slot<VehicleOdometry> odom_;
+  Slot<VehicleStatus> status_;
+  SlotListener<VehicleOdometry> odom_l_{StoreInto(&odom_)};
+  SlotListener<VehicleStatus> status_l_{StoreInto(&status_)};
+  WriterListener wl_[4];
+  std::unique_ptr<Node> node_;
+  dds::DataWriter *offboard_ = nullptr, *command_ = nullptr, *motors_ = nullptr, *servos_ = nullptr;
+};
+
+// ---- PX4's end (float-sim sitl) -----------------------------------------------------------
+class FlightStackPeer final : public Px4FlightStackPeer {
+ public:
+  explicit FlightStackPeer(Px4Version v) : v_(v) {}
+  ~FlightStackPeer() override { node_.reset(); }
+
+  bool Open(int domain, std::string* error) {
+    node_ = std::make_unique<Node>();
+    if (!node_->Open(domain, "float-sim-px4", error)) return false;
+    odom_w_ = node_->AddWriter<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v_, false, &wl_[0], error);
+    status_w_ = odom_w_ ? node_->AddWriter<VehicleStatus>(VehicleStatusTopic(v_), VehicleStatusSize(v_), v_, false, &wl_[1], error) : nullptr;
+    if (!status_w_) return false;
+    return node_->AddReader<OffboardControlMode>(kOffboardControlModeTopic, kOffboardControlModeSize, v_, &off_l_, 4, error) &&
+           node_->AddReader<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v_, &cmd_l_, 16, error) &&
+           node_->AddReader<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v_, &mot_l_, 1, error) &&
+           node_->AddReader<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v_, &srv_l_, 1, error);
+  }
+  bool RuntimeMatched() const noexcept override {
+    return off_l_.matched.load() > 0 && wl_[0].matched.load() > 0;
+  }
+  bool PollOffboard(OffboardControlMode* m, uint64_t* count) noexcept override {
+    return off_.Take(m, nullptr, count);
+  }
+  bool PollCommand(VehicleCommand* m) noexcept override { return cmds_.Pop(m); }
+  bool PollMotors(ActuatorMotors* m, uint64_t* rx) noexcept override { return mot_.Take(m, rx); }
+  bool PollServos(ActuatorServos* m) noexcept override { return srv_.Take(m); }
+  bool PublishOdometry(const VehicleOdometry& m) noexcept override {
+    return odom_w_->write(const_cast<VehicleOdometry*>(&m));
+  }
+  bool PublishStatus(const VehicleStatus& m) noexcept override {
+    return status_w_->write(const_cast<VehicleStatus*>(&m));
+  }
+
+ private:
+  Px4Version v_;
+  Slot<OffboardControlMode> off_;
+  CommandQueue cmds_;
+  Slot<ActuatorMotors> mot_;
+  Slot<ActuatorServos> srv_;
+  SlotListener<OffboardControlMode> off_l_{StoreInto(&off_)};
+  ReaderListener<VehicleCommand> cmd_l_{[this](const VehicleCommand& c) { cmds_.Push(c); }};
+  SlotListener<ActuatorMotors> mot_l_{StoreInto(&mot_)};
+  SlotListener<ActuatorServos> srv_l_{StoreInto(&srv_)};
+  WriterListener wl_[2];
+  std::unique_ptr<Node> node_;
+  dds::DataWriter *odom_w_ = nullptr, *status_w_ = nullptr;
+};
+
+}  // namespace
+
+std::unique_ptr<VehicleLink> OpenPx4DdsLink(const Px4LinkOptions& options, std::string* error) {
+  auto link = std::make_unique<Px4DdsLink>(options);
+  if (!link->Open(error)) return nullptr;
+  return link;
+}
+
+std::unique_ptr<Px4FlightStackPeer> OpenPx4FlightStackPeer(int domain_id, Px4Version version,
+                                                           std::string* error) {
+  auto peer = std::make_unique<FlightStackPeer>(version);
+  if (!peer->Open(domain_id, error)) return nullptr;
+  return peer;
+}
+
+}  // namespace flt::px4

@@ -1,0 +1,64 @@
+#pragma once
+// The PX4 uXRCE-DDS link over Fast-DDS (library float_px4; the rest of runtime/ does not see
+// DDS). Two ends of the same topics (README "PX4 link" has the table):
+//   - OpenPx4DdsLink: the runtime's end, a VehicleLink. Writes /fmu/in/offboard_control_mode,
+//     vehicle_command, actuator_motors, actuator_servos; reads /fmu/out/vehicle_odometry and
+//     the vehicle status, BEST_EFFORT like PX4's writers.
+//   - Px4FlightStackPeer: PX4's end, played by `float-sim sitl`.
+// Both are plain DDS participants with the ROS 2 / px4_msgs names, so a ROS 2 node or the
+// MicroXRCE agent on the vehicle sees the same topics. Discovery and data are confined to
+// loopback: builtin transports off, one UDPv4 transport whitelisted to 127.0.0.1, unicast
+// locators and the initial peer on 127.0.0.1, no multicast, no shared-memory data sharing.
+//
+// Threads: Fast-DDS delivers samples on its own threads into a mutex-guarded slot per topic;
+// the Poll* calls only copy from a slot (no DDS call, no allocation, no throw). Publish calls
+// DataWriter::write on preallocated history (KEEP_LAST 1).
+// Clock: received_us is CLOCK_MONOTONIC in microseconds (std::chrono::steady_clock).
+#include <memory>
+#include <string>
+
+#include "runtime/io/px4/px4_msgs.h"
+#include "runtime/loop/vehicle_link.h"
+
+namespace flt::px4 {
+
+// PX4's MAVLink ids: the autopilot is system MAV_SYS_ID (default 1), component 1
+// (MAV_COMP_ID_AUTOPILOT1); commander accepts a vehicle_command whose target_system is its
+// own id (or 0) and whose target_component is its own (or 0).
+struct Px4LinkOptions {
+  int domain_id = 0;  // 0..232 (UDP port range of the RTPS well-known ports)
+  Px4Version version = Px4Version::kV1_16;
+  Px4OutputMap outputs;
+  uint8_t target_system = 1, target_component = 1;
+  uint8_t source_system = 1;
+  uint16_t source_component = 191;  // MAV_COMP_ID_ONBOARD_COMPUTER
+  std::string participant_name = "float-runtime";
+};
+
+uint64_t MonotonicUs() noexcept;
+
+// The runtime's end. nullptr + *error when the participant or an endpoint cannot be created
+// (bad domain id, no loopback). Connected() turns true once PX4 (or float-sim sitl) matches.
+std::unique_ptr<VehicleLink> OpenPx4DdsLink(const Px4LinkOptions& options, std::string* error);
+
+// PX4's end (the simulator). Same loopback rules; the status is written in options.version's
+// layout on its topic name.
+class Px4FlightStackPeer {
+ public:
+  virtual ~Px4FlightStackPeer() = default;
+  // A runtime is matched on offboard_control_mode and on the odometry topic.
+  virtual bool RuntimeMatched() const noexcept = 0;
+  // The newest heartbeat since the last call; *count: heartbeats received so far.
+  virtual bool PollOffboard(OffboardControlMode* m, uint64_t* count) noexcept = 0;
+  // Commands in arrival order (a queue of 16; older ones are dropped when it overflows).
+  virtual bool PollCommand(VehicleCommand* m) noexcept = 0;
+  // The newest motors / servos since the last call (each independently).
+  virtual bool PollMotors(ActuatorMotors* m, uint64_t* received_us) noexcept = 0;
+  virtual bool PollServos(ActuatorServos* m) noexcept = 0;
+  virtual bool PublishOdometry(const VehicleOdometry& m) noexcept = 0;
+  virtual bool PublishStatus(const VehicleStatus& m) noexcept = 0;
+};
+std::unique_ptr<Px4FlightStackPeer> OpenPx4FlightStackPeer(int domain_id, Px4Version version,
+                                                           std::string* error);
+
+}  // namespace flt::px4

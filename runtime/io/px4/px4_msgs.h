@@ -1,0 +1,142 @@
+#pragma once
+// The six PX4 uORB messages the runtime exchanges with PX4 over uXRCE-DDS, and their byte
+// layout on the wire: XCDR1 (plain CDR), little-endian, a 4-byte encapsulation header
+// {0x00, 0x01, 0x00, 0x00} and every field aligned to its own size counted from the end of
+// that header. Hand-written (no fastddsgen, no exceptions): the six messages have fixed sizes,
+// and a decoder that only ever reads inside the buffer it was given is easy to fuzz.
+//
+// Layouts, checked against the .msg files of the releases we support (README "PX4 link"):
+//   OffboardControlMode, ActuatorMotors, ActuatorServos, VehicleOdometry: the same in PX4
+//     v1.15 and v1.16 (msg/ and msg/versioned/, MESSAGE_VERSION 0).
+//   VehicleCommand: v1.15 and v1.16 both carry `uint16 source_component` (mode executors, since
+//     the non-versioned msg/VehicleCommand.msg that has COMPONENT_MODE_EXECUTOR_START = 1000);
+//     v1.14 had uint8. Px4CommandLayout keeps both so a v1.14-era agent can be named, but
+//     v1.14 is not supported (no direct_actuator, README).
+//   VehicleStatus: topic vehicle_status (v1.15) and vehicle_status_v1 (v1.16, MESSAGE_VERSION
+//     1). The fields up to `failsafe` have the same offsets in both; the flags after it differ
+//     (v1.15 also has emergency_declared, avoidance_system_required/_valid). The decoder reads
+//     the common prefix and accepts either length; the encoder writes the chosen release's.
+// Every Encode writes at most k*Size bytes and returns the byte count (0: buffer too small);
+// every Decode returns false for a short buffer or a wrong encapsulation header. Neither
+// allocates nor throws.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace flt::px4 {
+
+enum class Px4Version : uint8_t { kV1_15, kV1_16 };
+// "1.15" / "v1.15" / "1.16" / "v1.16"; false otherwise.
+bool ParsePx4Version(const char* s, Px4Version* out);
+const char* ToString(Px4Version v);  // "v1.15", "v1.16"
+
+inline constexpr size_t kEncapsulationBytes = 4;
+
+struct OffboardControlMode {
+  uint64_t timestamp = 0;  // us
+  bool position = false, velocity = false, acceleration = false, attitude = false,
+       body_rate = false, thrust_and_torque = false, direct_actuator = false;
+};
+inline constexpr size_t kOffboardControlModeSize = kEncapsulationBytes + 15;
+
+// VEHICLE_CMD_* and the params the runtime uses (MAVLink COMMAND_LONG semantics).
+inline constexpr uint32_t kCmdDoSetMode = 176;          // param1 1 (custom), param2 6 (offboard)
+inline constexpr uint32_t kCmdComponentArmDisarm = 400;  // param1 1 arm, 0 disarm
+struct VehicleCommand {
+  uint64_t timestamp = 0;
+  float param1 = 0, param2 = 0, param3 = 0, param4 = 0;
+  double param5 = 0, param6 = 0;
+  float param7 = 0;
+  uint32_t command = 0;
+  uint8_t target_system = 0, target_component = 0, source_system = 0;
+  uint16_t source_component = 0;  // uint16 since mode executors (v1.15, v1.16)
+  uint8_t confirmation = 0;
+  bool from_external = false;
+};
+enum class Px4CommandLayout : uint8_t { kSourceComponentU16, kSourceComponentU8 };
+inline constexpr size_t kVehicleCommandSize = kEncapsulationBytes + 56;  // u16 layout
+inline constexpr size_t kVehicleCommandSizeU8 = kEncapsulationBytes + 54;
+
+struct ActuatorMotors {
+  uint64_t timestamp = 0, timestamp_sample = 0;
+  uint16_t reversible_flags = 0;
+  std::array<float, 12> control{};  // [-1, 1] (0..1 for non-reversible), NaN = off
+};
+inline constexpr size_t kActuatorMotorsSize = kEncapsulationBytes + 68;
+
+struct ActuatorServos {
+  uint64_t timestamp = 0, timestamp_sample = 0;
+  std::array<float, 8> control{};  // [-1, 1], NaN = disarmed
+};
+inline constexpr size_t kActuatorServosSize = kEncapsulationBytes + 48;
+
+inline constexpr uint8_t kPoseFrameNed = 1;
+inline constexpr uint8_t kVelocityFrameNed = 1;
+struct VehicleOdometry {
+  uint64_t timestamp = 0, timestamp_sample = 0;
+  uint8_t pose_frame = kPoseFrameNed;
+  std::array<float, 3> position{};  // m, NED
+  std::array<float, 4> q{1, 0, 0, 0};  // w x y z, FRD body -> NED (Hamilton)
+  uint8_t velocity_frame = kVelocityFrameNed;
+  std::array<float, 3> velocity{};          // m/s, NED
+  std::array<float, 3> angular_velocity{};  // rad/s, FRD body
+  std::array<float, 3> position_variance{}, orientation_variance{}, velocity_variance{};
+  uint8_t reset_counter = 0;
+  int8_t quality = 0;
+};
+inline constexpr size_t kVehicleOdometrySize = kEncapsulationBytes + 114;
+
+inline constexpr uint8_t kArmingStateDisarmed = 1, kArmingStateArmed = 2;
+inline constexpr uint8_t kNavStateOffboard = 14;
+inline constexpr uint8_t kNavStatePosctl = 2;
+struct VehicleStatus {  // the fields the runtime reads (common to v1.15 and v1.16) + ids
+  uint64_t timestamp = 0, armed_time = 0, takeoff_time = 0;
+  uint8_t arming_state = kArmingStateDisarmed;
+  uint8_t latest_arming_reason = 0, latest_disarming_reason = 0;
+  uint64_t nav_state_timestamp = 0;
+  uint8_t nav_state_user_intention = 0, nav_state = 0, executor_in_charge = 0;
+  uint32_t valid_nav_states_mask = 0, can_set_nav_states_mask = 0;
+  uint16_t failure_detector_status = 0;
+  uint8_t hil_state = 0, vehicle_type = 1;
+  bool failsafe = false, failsafe_and_user_took_over = false;
+  uint8_t failsafe_defer_state = 0;
+  uint8_t system_type = 0, system_id = 1, component_id = 1;  // written, not decoded
+  bool pre_flight_checks_pass = true;                       // written, not decoded
+};
+inline constexpr size_t kVehicleStatusPrefixSize = kEncapsulationBytes + 59;  // .. defer_state
+size_t VehicleStatusSize(Px4Version v);  // v1.15: 4 + 83, v1.16: 4 + 80
+
+size_t Encode(const OffboardControlMode& m, uint8_t* buf, size_t cap) noexcept;
+size_t Encode(const VehicleCommand& m, uint8_t* buf, size_t cap,
+              Px4CommandLayout layout = Px4CommandLayout::kSourceComponentU16) noexcept;
+size_t Encode(const ActuatorMotors& m, uint8_t* buf, size_t cap) noexcept;
+size_t Encode(const ActuatorServos& m, uint8_t* buf, size_t cap) noexcept;
+size_t Encode(const VehicleOdometry& m, uint8_t* buf, size_t cap) noexcept;
+size_t Encode(const VehicleStatus& m, Px4Version v, uint8_t* buf, size_t cap) noexcept;
+
+bool Decode(const uint8_t* buf, size_t len, OffboardControlMode* m) noexcept;
+bool Decode(const uint8_t* buf, size_t len, VehicleCommand* m,
+            Px4CommandLayout layout = Px4CommandLayout::kSourceComponentU16) noexcept;
+bool Decode(const uint8_t* buf, size_t len, ActuatorMotors* m) noexcept;
+bool Decode(const uint8_t* buf, size_t len, ActuatorServos* m) noexcept;
+bool Decode(const uint8_t* buf, size_t len, VehicleOdometry* m) noexcept;
+bool Decode(const uint8_t* buf, size_t len, VehicleStatus* m) noexcept;  // either release
+
+// ROS 2 / px4_msgs naming: "rt/fmu/in/<topic>" and "px4_msgs::msg::dds_::<Type>_".
+struct TopicNames {
+  const char* topic;
+  const char* type;
+};
+inline constexpr TopicNames kOffboardControlModeTopic{"rt/fmu/in/offboard_control_mode",
+                                                      "px4_msgs::msg::dds_::OffboardControlMode_"};
+inline constexpr TopicNames kVehicleCommandTopic{"rt/fmu/in/vehicle_command",
+                                                 "px4_msgs::msg::dds_::VehicleCommand_"};
+inline constexpr TopicNames kActuatorMotorsTopic{"rt/fmu/in/actuator_motors",
+                                                 "px4_msgs::msg::dds_::ActuatorMotors_"};
+inline constexpr TopicNames kActuatorServosTopic{"rt/fmu/in/actuator_servos",
+                                                 "px4_msgs::msg::dds_::ActuatorServos_"};
+inline constexpr TopicNames kVehicleOdometryTopic{"rt/fmu/out/vehicle_odometry",
+                                                  "px4_msgs::msg::dds_::VehicleOdometry_"};
+TopicNames VehicleStatusTopic(Px4Version v);  // rt/fmu/out/vehicle_status[_v1]
+
+}  // namespace flt::px4
