@@ -38,6 +38,10 @@ struct LinkStatus {
 // What the loop commands. u in physical units; motors_off = rotors stopped (PX4: NaN motors).
 struct LinkActuators {
   uint64_t timestamp_us = 0;  // loop clock at publication
+  // LinkOdometry::timestamp_us of the sample this command was computed from (PX4:
+  // actuator_motors.timestamp_sample), 0 = unknown. Lets the flight stack side measure the
+  // odometry -> actuator latency end to end.
+  uint64_t sample_us = 0;
   std::array<double, 6> u{};  // eta1, eta2 (0..1), theta1, theta2, delta1, delta2 (deg)
   bool motors_off = true;
 };

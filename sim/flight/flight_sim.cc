@@ -277,6 +277,23 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   res.solve_us_mean = solve_sum / std::max(res.steps, 1);
   res.success = res.failed_at_s < 0;
 
+  ComputeFlightMetrics(sc, tr, &res.metrics);
+  if (res.success && res.metrics.count("task_ok") && res.metrics["task_ok"] < 0.5) {
+    res.success = false;
+    res.failure = "task not completed (" + sc.failure_criterion + ")";
+  }
+  if (opt.log) {
+    res.log.source = "float-sim";
+    res.log.names = log.names;
+    res.log.cols = std::move(log.cols);
+    res.log.line_of_row.assign(res.steps, 0);
+  }
+  *out = std::move(res);
+  return true;
+}
+
+void ComputeFlightMetrics(const Scenario& sc, const FlightTrace& tr,
+                          std::map<std::string, double>* m) {
   // Generic metrics over the evaluation window (up to failure).
   double se = 0, sz = 0, ez_max = 0, ez_sum = 0, sa = 0, a_max = 0, tilt_max = 0;
   int n = 0;
@@ -294,13 +311,13 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
     ++n;
   }
   if (n > 0) {
-    res.metrics["pos_rmse_mm"] = std::sqrt(se / n) * 1000;
-    res.metrics["z_rmse_mm"] = std::sqrt(sz / n) * 1000;
-    res.metrics["max_abs_ez_mm"] = ez_max * 1000;
-    res.metrics["mean_ez_mm"] = ez_sum / n * 1000;
-    res.metrics["att_rmse_deg"] = std::sqrt(sa / n);
-    res.metrics["max_att_dev_deg"] = a_max;
-    res.metrics["max_tilt_deg"] = tilt_max;
+    (*m)["pos_rmse_mm"] = std::sqrt(se / n) * 1000;
+    (*m)["z_rmse_mm"] = std::sqrt(sz / n) * 1000;
+    (*m)["max_abs_ez_mm"] = ez_max * 1000;
+    (*m)["mean_ez_mm"] = ez_sum / n * 1000;
+    (*m)["att_rmse_deg"] = std::sqrt(sa / n);
+    (*m)["max_att_dev_deg"] = a_max;
+    (*m)["max_tilt_deg"] = tilt_max;
   }
   if (sc.metrics) {
     FlightTrace w;  // the evaluation window only
@@ -315,20 +332,8 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
       w.aux_tether.push_back(tr.aux_tether[i]);
       w.aux_drawer.push_back(tr.aux_drawer[i]);
     }
-    sc.metrics(w, &res.metrics);
+    sc.metrics(w, m);
   }
-  if (res.success && res.metrics.count("task_ok") && res.metrics["task_ok"] < 0.5) {
-    res.success = false;
-    res.failure = "task not completed (" + sc.failure_criterion + ")";
-  }
-  if (opt.log) {
-    res.log.source = "float-sim";
-    res.log.names = log.names;
-    res.log.cols = std::move(log.cols);
-    res.log.line_of_row.assign(res.steps, 0);
-  }
-  *out = std::move(res);
-  return true;
 }
 
 std::string FlightResultJson(const FlightResult& r, const Scenario& s) {

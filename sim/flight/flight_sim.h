@@ -57,6 +57,12 @@ bool RunFlight(const Scenario& scenario, const ControllerKind& kind, const Vehic
                const ModelFile& model, const FlightOptions& options, FlightResult* out,
                std::string* error);
 
+// The generic metrics over the scenario's evaluation window of a trace (one entry per
+// control step, truth): pos_rmse_mm, z_rmse_mm, max_abs_ez_mm, mean_ez_mm, att_rmse_deg,
+// max_att_dev_deg, max_tilt_deg, then the scenario's own. RunFlight and float-sim sitl share it.
+void ComputeFlightMetrics(const Scenario& sc, const FlightTrace& tr,
+                          std::map<std::string, double>* m);
+
 // The run JSON of DESIGN.md ("float-sim run ... --json FILE").
 std::string FlightResultJson(const FlightResult& r, const Scenario& s);
 

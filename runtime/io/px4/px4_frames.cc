@@ -50,11 +50,11 @@ void OdometryFromOurs(const LinkOdometry& o, uint64_t timestamp_us, VehicleOdome
 void ActuatorsToPx4(const LinkActuators& a, const Px4OutputMap& map, ActuatorMotors* motors,
                     ActuatorServos* servos) noexcept {
   motors->timestamp = a.timestamp_us;
-  motors->timestamp_sample = a.timestamp_us;
+  motors->timestamp_sample = a.sample_us != 0 ? a.sample_us : a.timestamp_us;
   motors->reversible_flags = 0;
   motors->control.fill(kNaN);
   servos->timestamp = a.timestamp_us;
-  servos->timestamp_sample = a.timestamp_us;
+  servos->timestamp_sample = motors->timestamp_sample;
   servos->control.fill(kNaN);
   for (int k = 0; k < 2; ++k) {
     const int slot = map.motor_index[k];

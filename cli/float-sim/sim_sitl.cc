@@ -1,0 +1,106 @@
+// float-sim sitl SCENARIO --domain N [--fault KIND@T] --json FILE: the simulator as PX4 and
+// the vehicle on DDS (loopback only) for a runtime in another process (sitl_engine.h).
+#include <algorithm>
+#include <csignal>
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "cli/float-sim/sim_common.h"
+#include "cli/float-sim/sitl_engine.h"
+#include "runtime/io/atomic_file.h"
+
+namespace flt::cli {
+namespace {
+
+volatile bool g_stop = false;
+void OnSignal(int) { g_stop = true; }
+
+struct SitlArgs {
+  FlightSetupArgs setup;
+  std::string scenario, controller = "proposed", json, px4 = "v1.16";
+  int domain = -1;
+  std::vector<std::string> faults;
+  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1;
+};
+
+int Sitl(const SitlArgs& a) {
+  const std::string cmd = "sitl";
+  FlightSetup su;
+  std::string error;
+  if (!LoadFlightSetup(a.setup, &su, &error)) return Fail(cmd, error);
+  sim::Scenario sc;
+  if (!sim::MakeScenario(a.scenario, su.scenario, &sc, &error)) return Fail(cmd, error);
+  sim::SitlOptions o;
+  o.domain = a.domain;
+  if (!px4::ParsePx4Version(a.px4.c_str(), &o.version))
+    return Fail(cmd, "--px4 '" + a.px4 + "': supported releases are v1.15 and v1.16");
+  if (!(a.odometry_hz >= 10 && a.odometry_hz <= 1000))
+    return Fail(cmd, "--odometry-hz must be within 10..1000 Hz");
+  o.odometry_hz = a.odometry_hz;
+  o.wait_s = a.wait_s;
+  o.duration_s = a.duration_s;
+  o.seed = a.setup.seed;
+  o.estimator = su.flight.estimator;
+  // float-sim run's estimator latency is the whole delay from the truth to the controller's
+  // state. In SITL part of it is real: the sample's mean age when the runtime's unsynchronised
+  // cycle picks it up (half the odometry period) and the loopback transport (~0.5 ms, measured:
+  // README). The simulated part is the rest, so that both flights see the same mean delay.
+  o.estimator.latency_s = a.latency_ms >= 0 ? a.latency_ms * 1e-3
+                                            : std::max(0.0, o.estimator.latency_s - 0.5 / a.odometry_hz - 0.0005);
+  o.controller = a.controller;
+  o.stop = &g_stop;
+  for (const std::string& f : a.faults) {
+    sim::SitlFault fault;
+    if (!sim::ParseSitlFault(f, &fault, &error)) return Fail(cmd, error);
+    o.faults.push_back(fault);
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::printf("float-sim sitl: %s on DDS domain %d (PX4 %s topics, loopback), waiting up to %.0f s for a runtime\n",
+              sc.name.c_str(), o.domain, px4::ToString(o.version), o.wait_s);
+  std::fflush(stdout);
+  sim::SitlResult r;
+  if (!sim::RunSitl(sc, su.params, su.model, o, &r, &error)) return Fail(cmd, error);
+  std::printf("%s: %s after %.1f s flown (%.1f s waiting for the runtime)\n", r.scenario.c_str(),
+              r.success ? "success" : "FAILURE", r.sim_s, r.wait_s);
+  if (!r.success) std::printf("  %s\n", r.failure.c_str());
+  for (const auto& [k, v] : r.metrics) std::printf("  %-22s %10.3f\n", k.c_str(), v);
+  for (const auto& e : r.events) std::printf("  event %-16s t = %7.3f s  %s\n", e.kind.c_str(), e.t_s, e.detail.c_str());
+  if (!a.json.empty() && !WriteFileAtomically(a.json, sim::SitlResultJson(r, sc, o), &error))
+    return Fail(cmd, error);
+  return r.success ? 0 : 2;
+}
+
+void AddSitl(CLI::App& app, int* status) {
+  auto a = std::make_shared<SitlArgs>();
+  CLI::App* c = app.add_subcommand(
+      "sitl",
+      "Play PX4 and the vehicle over DDS for a runtime in another process (software in the loop).\n"
+      "  float-sim sitl 8-shape --domain 17 --json sitl.json &\n"
+      "  float-runtime --model model.json --params vehicle.json --reference 8-shape --domain 17 ...\n"
+      "Speaks PX4's uXRCE-DDS topics (rt/fmu/in/*, rt/fmu/out/*; README 'PX4 link') on 127.0.0.1\n"
+      "only. Answers the offboard handshake like PX4 (offboard_control_mode > 2 Hz, mode 176/1/6,\n"
+      "arm 400/1), holds the vehicle at the scenario's start until the first actuator command in\n"
+      "offboard (t = 0), then flies the truth plant in real time. Exits when the scenario ends;\n"
+      "the JSON has the 'float-sim run' metrics on the truth, max_tilt_deg, the injected faults\n"
+      "and the events seen (offboard, armed, disarmed, motors-off, touchdown, ...).\n"
+      "Exit status: 0 success, 2 the flight failed or ended early, 1 error (e.g. no runtime).");
+  c->add_option("scenario", a->scenario, "scenario name (as float-sim run)")->required();
+  c->add_option("--domain", a->domain, "DDS domain id, 0..232 (one per test run)")->required()->check(CLI::Range(0, 232));
+  c->add_option("--fault", a->faults,
+                "inject KIND@T at scenario time T s: odometry-loss, odometry-stale, odometry-nan, link-loss (repeatable)");
+  c->add_option("--json", a->json, "write the result JSON (DESIGN.md contract)");
+  c->add_option("--px4", a->px4, "PX4 release whose topics and layouts to speak: v1.15 | v1.16")->capture_default_str();
+  c->add_option("--odometry-hz", a->odometry_hz, "vehicle_odometry rate, Hz")->capture_default_str();
+  c->add_option("--wait", a->wait_s, "seconds to wait for a runtime to arm and command")->capture_default_str();
+  c->add_option("--latency-ms", a->latency_ms,
+                "simulated estimator latency, ms (default: float-sim run's minus the real part of the delay: half the odometry period + 0.5 ms transport)");
+  c->add_option("--duration", a->duration_s, "end the flight after S s (default: the scenario's end)");
+  c->add_option("--controller,-c", a->controller, "controller name for the JSON (the runtime flies its own)")->capture_default_str();
+  AddFlightSetupOptions(c, &a->setup);
+  c->callback([a, status] { *status = Sitl(*a); });
+}
+FLT_REGISTER_COMMAND(AddSitl);
+
+}  // namespace
+}  // namespace flt::cli
