@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FUZZ_SECONDS="${FUZZ_SECONDS:-30}"
-FUZZ_TARGETS="${FUZZ_TARGETS:-rdt_record serial_frame stand_import csv_table model_file}"
+FUZZ_TARGETS="${FUZZ_TARGETS:-rdt_record serial_frame stand_import csv_table model_file px4_msgs}"
 # clang and its sanitizer/libFuzzer runtime (Debian 12: clang 14).
 FLOAT_EXTRA_PACKAGES="clang libclang-rt-14-dev ${FLOAT_EXTRA_PACKAGES:-}" ./scripts/setup.sh
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
