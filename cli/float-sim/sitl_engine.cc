@@ -249,11 +249,12 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
           px4::ActuatorsFromPx4(motors, sv, opt.outputs, &u, &off);
           for (int i = 0; i < 6; ++i) u_cmd[i] = u[i];
           if (flying && off && !motors_off) event("motors-off", now);
+          if (!flying) u = {u0[0], u0[1], u0[2], u0[3], u0[4], u0[5]};
           motors_off = off;
-          if (!flying) {
+          if (!flying && !off) {  // armed with stopped motors: the vehicle still sits held
             flying = true;
             start_us = now;
-            event("start", now, "first actuator command in offboard: scenario t = 0");
+            event("start", now, "first running-motor command, armed in offboard: scenario t = 0");
           }
         }
       }

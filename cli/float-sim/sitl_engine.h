@@ -13,7 +13,8 @@
 //     odometry_hz and vehicle_status (the release's topic and layout) at status_hz and on change.
 // The vehicle's part: the truth plant (sim/flight TruthPlant with the scenario's world and
 // events) held at the scenario's start state (ref(0), hover trim) until the runtime is armed in
-// offboard and its first actuator command arrives; that instant is the scenario's t = 0. From
+// offboard and its first actuator command with running motors arrives (commands with every
+// motor NaN leave it sitting); that instant is the scenario's t = 0. From
 // then the plant steps at physics_hz following the wall clock, with the newest actuator
 // command (actuator_motors / actuator_servos mapped back through Px4OutputMap).
 // The flight ends at the scenario's end (or duration_s), on disarm, on touchdown (z < 2 cm),
