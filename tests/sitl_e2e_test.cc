@@ -132,5 +132,141 @@ TEST(SitlE2e, SimulatorGivesUpWithoutARuntime) {
   EXPECT_FALSE(test::FileExists(dir.file("x.json")));
 }
 
+
+// ---- The real float-runtime ---------------------------------------------------------------
+
+struct Pair {
+  test::RunResult sim, runtime;
+  nlohmann::json sim_json, rt_json;
+};
+
+// float-sim sitl and float-runtime side by side on one fresh domain; both bound their own time
+// (the simulator's --wait and the scenario, the runtime's start-up timeout and the reference).
+Pair FlyPair(const std::string& scenario, const std::string& sim_extra, const std::string& rt_extra,
+             int domain, const test::TempDir& dir) {
+  const std::string model = std::string(FLOAT_SOURCE_DIR) + "/data/model.json";
+  const std::string params = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
+  const std::string d = std::to_string(domain);
+  Pair p;
+  std::thread sim([&] {
+    p.sim = test::RunTool("float-sim", "sitl " + scenario + " --short --domain " + d + " --wait 25 --model " + model +
+                                           " --params " + params + " --json " + dir.file("sitl.json") + " " + sim_extra);
+  });
+  std::thread rt([&] {
+    p.runtime = test::RunTool("float-runtime", "--model " + model + " --params " + params + " --reference " + scenario +
+                                                   " --short --link dds --domain " + d + " --json " + dir.file("rt.json") +
+                                                   " --log " + dir.file("rt.csv") + " " + rt_extra);
+  });
+  sim.join();
+  rt.join();
+  p.sim_json = ReadJson(dir.file("sitl.json"));
+  p.rt_json = ReadJson(dir.file("rt.json"));
+  return p;
+}
+
+// Skips (with the reason) where float-runtime is not built or has no DDS link in this build.
+bool RuntimeMissing(std::string* why) {
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) {
+    *why = "float-runtime is not built in this tree (it comes from the runtime-loop branch)";
+    return true;
+  }
+  const test::RunResult r = test::RunTool("float-runtime", "--help");
+  if (r.out.find("--link") == std::string::npos) {
+    *why = "float-runtime has no --link option";
+    return true;
+  }
+  return false;
+}
+
+void PrintTiming(const Pair& p) {
+  if (p.rt_json.contains("cycle_us"))
+    std::printf("runtime cycle_us %s jitter_us %s latency_us %s alloc_share %s\n", p.rt_json["cycle_us"].dump().c_str(),
+                p.rt_json.value("jitter_us", nlohmann::json()).dump().c_str(),
+                p.rt_json.value("latency_us", nlohmann::json()).dump().c_str(),
+                p.rt_json.value("alloc_share", nlohmann::json()).dump().c_str());
+  if (p.sim_json.contains("odometry_to_actuator_ms"))
+    std::printf("sitl odometry_to_actuator_ms %s\n", p.sim_json["odometry_to_actuator_ms"].dump().c_str());
+}
+
+TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const Inputs in = Load();
+  test::TempDir dir;
+  const Pair p = FlyPair("long-hover", "--duration 15", "--duration 15", Domain(3), dir);
+  ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
+  PrintTiming(p);
+  EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
+  EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 5.0);
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", 15, in));
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out;
+  for (const auto& f : p.rt_json["failsafes"])  // none during the flight (after its end: the link goes)
+    EXPECT_GT(f["t_detect_s"].get<double>(), 14.9) << f.dump();
+}
+
+TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const Inputs in = Load();
+  test::TempDir dir;
+  const Pair p = FlyPair("8-shape", "", "", Domain(4), dir);
+  ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
+  PrintTiming(p);
+  EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in));
+}
+
+// Each fault through float-sim sitl --fault at T = 6 s of a hover: the runtime must detect it
+// within its stated detection time (vehicle.json "failsafe", README table) plus the transport
+// and one cycle, take the table's action, and the vehicle must stay upright.
+struct FaultCase {
+  const char* fault;
+  const char* detected_as;
+  const char* action;
+  double detect_s;  // stated detection time (link loss: the loop's timeout + the link's silence)
+  int domain_offset;
+};
+
+class SitlFault : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(SitlFault, RuntimeDetectsAndActs) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const FaultCase& c = GetParam();
+  test::TempDir dir;
+  const double t_fault = 6.0;
+  const Pair p = FlyPair("long-hover", std::string("--duration 14 --fault ") + c.fault + "@" + std::to_string(t_fault),
+                         "--duration 14", Domain(5 + c.domain_offset), dir);
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out << "\n---\n" << p.sim.out;
+  ASSERT_TRUE(p.sim_json.contains("faults")) << p.sim.out;
+  ASSERT_EQ(p.sim_json["faults"].size(), 1u);
+  EXPECT_EQ(p.sim_json["faults"][0]["kind"], c.fault);
+  bool found = false;
+  for (const auto& f : p.rt_json["failsafes"]) {
+    if (f["kind"] != c.detected_as) continue;
+    found = true;
+    const double dt = f["t_detect_s"].get<double>() - t_fault;
+    EXPECT_GE(dt, -0.02) << f.dump();
+    EXPECT_LE(dt, c.detect_s + 0.05) << f.dump();  // + one cycle and the transport
+    EXPECT_EQ(f["action"], c.action) << f.dump();
+    break;
+  }
+  EXPECT_TRUE(found) << p.rt_json.dump(2);
+  EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 30.0) << p.sim_json.dump(2);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, SitlFault,
+    ::testing::Values(FaultCase{"odometry-loss", "odometry-stale", "blind-descent", 0.1, 0},
+                      FaultCase{"odometry-stale", "odometry-stale", "blind-descent", 0.1, 1},
+                      FaultCase{"odometry-nan", "state-invalid", "blind-descent", 0.02, 2},
+                      FaultCase{"link-loss", "link-loss", "motors-off", 0.3 + px4::Px4LinkOptions().peer_silence_s, 3}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) {
+      std::string n = i.param.fault;
+      for (char& ch : n)
+        if (ch == '-') ch = '_';
+      return n;
+    });
+
 }  // namespace
 }  // namespace flt

@@ -1,5 +1,6 @@
 #include "runtime/io/px4/px4_dds.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -16,7 +17,9 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <condition_variable>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 #include "runtime/io/px4/px4_frames.h"
@@ -76,11 +79,13 @@ struct Slot {
   T value{};
   bool fresh = false;
   uint64_t received_us = 0, count = 0;
+  std::atomic<uint64_t> last_us{0};  // received_us, readable without the lock
   void Store(const T& v) {
     std::lock_guard<std::mutex> g(mu);
     value = v;
     fresh = true;
     received_us = MonotonicUs();
+    last_us.store(received_us);
     ++count;
   }
   bool Take(T* out, uint64_t* received = nullptr, uint64_t* n = nullptr) {
@@ -183,6 +188,9 @@ class Node {
     pq.wire_protocol().default_unicast_locator_list.clear();
     pq.wire_protocol().default_unicast_locator_list.push_back(lo);
     pq.wire_protocol().default_multicast_locator_list.clear();
+    // A vanished peer unmatches after 3 s (Fast-DDS default lease: 20 s).
+    b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(3, 0);
+    b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
     participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(
         static_cast<dds::DomainId_t>(domain), pq);
     if (!participant_) {
@@ -269,11 +277,97 @@ std::function<void(const T&)> StoreInto(Slot<T>* s) {
 template <typename T>
 using SlotListener = ReaderListener<T>;
 
+// What the loop publishes, handed to a writer thread: Fast-DDS's DataWriter::write allocates
+// (measured: one allocation per write on 2.9.1), the 100 Hz loop must not. The loop's calls
+// copy into a slot under a mutex and notify; the newest heartbeat and actuator pair win,
+// commands queue (8; a full queue refuses the command, the loop repeats it).
+class Outbox {
+ public:
+  Outbox(dds::DataWriter* hb, dds::DataWriter* cmd, dds::DataWriter* mo, dds::DataWriter* se)
+      : hb_w_(hb), cmd_w_(cmd), mo_w_(mo), se_w_(se), thread_([this] { Run(); }) {}
+  ~Outbox() {
+    {
+      std::lock_guard<std::mutex> g(mu_);
+      stop_ = true;
+    }
+    cv_.notify_one();
+    thread_.join();
+  }
+  bool Heartbeat(const OffboardControlMode& m) noexcept {
+    {
+      std::lock_guard<std::mutex> g(mu_);
+      hb_ = m;
+      hb_pending_ = true;
+    }
+    cv_.notify_one();
+    return true;
+  }
+  bool Actuators(const ActuatorMotors& mo, const ActuatorServos& se) noexcept {
+    {
+      std::lock_guard<std::mutex> g(mu_);
+      mo_ = mo;
+      se_ = se;
+      act_pending_ = true;
+    }
+    cv_.notify_one();
+    return true;
+  }
+  bool Command(const VehicleCommand& c) noexcept {
+    {
+      std::lock_guard<std::mutex> g(mu_);
+      if (n_cmd_ == kCmds) return false;
+      cmd_[n_cmd_++] = c;
+    }
+    cv_.notify_one();
+    return true;
+  }
+
+ private:
+  static constexpr int kCmds = 8;
+  void Run() {
+    std::unique_lock<std::mutex> lk(mu_);
+    while (true) {
+      cv_.wait(lk, [this] { return stop_ || hb_pending_ || act_pending_ || n_cmd_ > 0; });
+      if (stop_) return;
+      OffboardControlMode hb = hb_;
+      ActuatorMotors mo = mo_;
+      ActuatorServos se = se_;
+      VehicleCommand cmds[kCmds];
+      const int n = n_cmd_;
+      for (int i = 0; i < n; ++i) cmds[i] = cmd_[i];
+      const bool do_hb = hb_pending_, do_act = act_pending_;
+      hb_pending_ = act_pending_ = false;
+      n_cmd_ = 0;
+      lk.unlock();
+      if (do_act) {  // actuators first: they are what the vehicle waits for
+        mo_w_->write(&mo);
+        se_w_->write(&se);
+      }
+      if (do_hb) hb_w_->write(&hb);
+      for (int i = 0; i < n; ++i) cmd_w_->write(&cmds[i]);
+      lk.lock();
+    }
+  }
+  dds::DataWriter *hb_w_, *cmd_w_, *mo_w_, *se_w_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false, hb_pending_ = false, act_pending_ = false;
+  OffboardControlMode hb_;
+  ActuatorMotors mo_;
+  ActuatorServos se_;
+  VehicleCommand cmd_[kCmds];
+  int n_cmd_ = 0;
+  std::thread thread_;
+};
+
 // ---- The runtime's end --------------------------------------------------------------------
 class Px4DdsLink final : public VehicleLink {
  public:
   explicit Px4DdsLink(const Px4LinkOptions& o) : opt_(o) {}
-  ~Px4DdsLink() override { node_.reset(); }  // endpoints go before the listeners
+  ~Px4DdsLink() override {
+    outbox_.reset();  // the writer thread stops before its writers go
+    node_.reset();    // endpoints go before the listeners
+  }
 
   bool Open(std::string* error) {
     node_ = std::make_unique<Node>();
@@ -284,6 +378,7 @@ class Px4DdsLink final : public VehicleLink {
     motors_ = command_ ? node_->AddWriter<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v, false, &wl_[2], error) : nullptr;
     servos_ = motors_ ? node_->AddWriter<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v, false, &wl_[3], error) : nullptr;
     if (!servos_) return false;
+    outbox_ = std::make_unique<Outbox>(offboard_, command_, motors_, servos_);
     if (!node_->AddReader<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v, &odom_l_, 1, error)) return false;
     return node_->AddReader<VehicleStatus>(VehicleStatusTopic(v), VehicleStatusSize(v), v, &status_l_, 1, error) != nullptr;
   }
@@ -291,7 +386,9 @@ class Px4DdsLink final : public VehicleLink {
   bool Connected() const noexcept override {
     for (const auto& w : wl_)
       if (w.matched.load() <= 0) return false;
-    return odom_l_.matched.load() > 0 && status_l_.matched.load() > 0;
+    if (odom_l_.matched.load() <= 0 || status_l_.matched.load() <= 0) return false;
+    const uint64_t last = std::max(odom_.last_us.load(), status_.last_us.load());
+    return last == 0 || MonotonicUs() - last <= static_cast<uint64_t>(opt_.peer_silence_s * 1e6);
   }
   bool PollOdometry(LinkOdometry* out) noexcept override {
     VehicleOdometry m;
@@ -320,7 +417,7 @@ class Px4DdsLink final : public VehicleLink {
     OffboardControlMode m;
     m.timestamp = now_us;
     m.direct_actuator = true;
-    return offboard_->write(&m);
+    return outbox_->Heartbeat(m);
   }
   bool SendCommand(LinkCommand c, uint64_t now_us) noexcept override {
     VehicleCommand m;
@@ -345,26 +442,25 @@ class Px4DdsLink final : public VehicleLink {
     m.source_system = opt_.source_system;
     m.source_component = opt_.source_component;
     m.from_external = true;
-    return command_->write(&m);
+    return outbox_->Command(m);
   }
   bool PublishActuators(const LinkActuators& a) noexcept override {
     ActuatorMotors mo;
     ActuatorServos se;
     ActuatorsToPx4(a, opt_.outputs, &mo, &se);
-    const bool ok_m = motors_->write(&mo);
-    const bool ok_s = servos_->write(&se);
-    return ok_m && ok_s;
+    return outbox_->Actuators(mo, se);
   }
 
  private:
   Px4LinkOptions opt_;
   Slot<VehicleOdometry> odom_;
-  Slot<VehicleStatus> status_;
+  Slot<VehicleStatus> status_;  // last_us read by Connected()
   SlotListener<VehicleOdometry> odom_l_{StoreInto(&odom_)};
   SlotListener<VehicleStatus> status_l_{StoreInto(&status_)};
   WriterListener wl_[4];
   std::unique_ptr<Node> node_;
   dds::DataWriter *offboard_ = nullptr, *command_ = nullptr, *motors_ = nullptr, *servos_ = nullptr;
+  std::unique_ptr<Outbox> outbox_;
 };
 
 // ---- PX4's end (float-sim sitl) -----------------------------------------------------------

@@ -11,8 +11,9 @@
 // locators and the initial peer on 127.0.0.1, no multicast, no shared-memory data sharing.
 //
 // Threads: Fast-DDS delivers samples on its own threads into a mutex-guarded slot per topic;
-// the Poll* calls only copy from a slot (no DDS call, no allocation, no throw). Publish calls
-// DataWriter::write on preallocated history (KEEP_LAST 1).
+// the Poll* calls only copy from a slot (no DDS call, no allocation, no throw). The Publish /
+// SendCommand calls copy into an outbox that a writer thread drains with DataWriter::write
+// (which allocates), so the loop's calls never allocate (tests/px4_link_test.cc).
 // Clock: received_us is CLOCK_MONOTONIC in microseconds (std::chrono::steady_clock).
 #include <memory>
 #include <string>
@@ -33,6 +34,11 @@ struct Px4LinkOptions {
   uint8_t source_system = 1;
   uint16_t source_component = 191;  // MAV_COMP_ID_ONBOARD_COMPUTER
   std::string participant_name = "float-runtime";
+  // Connected() also turns false when PX4 has gone silent: neither odometry nor status for
+  // this long once the first sample came. DDS matching alone would notice a vanished agent
+  // only when its lease expires (participant lease 3 s here, 20 s by default) and a
+  // silent-but-alive one never. A loop's link-loss detection time is its own timeout plus this.
+  double peer_silence_s = 0.1;
 };
 
 uint64_t MonotonicUs() noexcept;
