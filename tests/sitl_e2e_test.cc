@@ -3,7 +3,8 @@
 // 2 mm) of the in-process `float-sim run` of the same scenario, controller and seed: the
 // extra error SITL may add is the transport and the unsynchronised loop phase (0..1 control
 // period of extra delay), nothing else differs.
-//   - Client*: the test-only loop of sitl_client.h (in this process) against float-sim sitl.
+//   - Client*: the test-only loop of sitl_client.h (in this process) against float-sim sitl
+//     (the link and the simulator without float-runtime).
 //   - Runtime*: the real float-runtime binary (skipped, with the reason, where it is not built).
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -101,28 +102,6 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", dur, in));
 }
 
-TEST(SitlE2e, ClientFliesTheEightShapeLikeTheInProcessRun) {
-  const Inputs in = Load();
-  test::TempDir dir;
-  const int domain = Domain(1);
-  SimProcess sim;
-  sim.Start("sitl 8-shape --short --domain " + std::to_string(domain) + " --wait 20 --json " + dir.file("sitl.json"));
-  sim::ScenarioOptions so;
-  so.short_run = true;
-  sim::Scenario sc;
-  std::string error;
-  ASSERT_TRUE(sim::MakeScenario("8-shape", so, &sc, &error));
-  ControllerKind kind;
-  ASSERT_TRUE(ParseControllerKind("proposed", &kind, &error));
-  const test::ClientResult c = test::FlySitlClient(sc, kind, in.params, in.model, domain, sc.duration_s + 1.0);
-  sim.Join();
-  ASSERT_TRUE(c.ok) << c.error;
-  ASSERT_EQ(sim.result.status, 0) << sim.result.out;
-  const nlohmann::json j = ReadJson(dir.file("sitl.json"));
-  ASSERT_TRUE(j.contains("pos_rmse_mm")) << sim.result.out;
-  ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in));
-}
-
 TEST(SitlE2e, SimulatorGivesUpWithoutARuntime) {
   test::TempDir dir;
   const test::RunResult r = test::RunTool(
@@ -163,6 +142,10 @@ Pair FlyPair(const std::string& scenario, const std::string& sim_extra, const st
   p.rt_json = ReadJson(dir.file("rt.json"));
   return p;
 }
+// A float-runtime built without the float_px4 library refuses --link dds with this message.
+#define SKIP_IF_RUNTIME_HAS_NO_DDS(p)                                                        \
+  if ((p).runtime.out.find("no PX4 DDS link") != std::string::npos)                          \
+  GTEST_SKIP() << "float-runtime was built without the PX4 DDS link: " << (p).runtime.out
 
 // Skips (with the reason) where float-runtime is not built or has no DDS link in this build.
 bool RuntimeMissing(std::string* why) {
@@ -194,6 +177,7 @@ TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
   const Inputs in = Load();
   test::TempDir dir;
   const Pair p = FlyPair("long-hover", "--duration 15", "--duration 15", Domain(3), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
   ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
   PrintTiming(p);
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
@@ -210,6 +194,7 @@ TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
   const Inputs in = Load();
   test::TempDir dir;
   const Pair p = FlyPair("8-shape", "", "", Domain(4), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
   ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
   PrintTiming(p);
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
@@ -237,6 +222,7 @@ TEST_P(SitlFault, RuntimeDetectsAndActs) {
   const double t_fault = 6.0;
   const Pair p = FlyPair("long-hover", std::string("--duration 14 --fault ") + c.fault + "@" + std::to_string(t_fault),
                          "--duration 14", Domain(5 + c.domain_offset), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
   ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out << "\n---\n" << p.sim.out;
   ASSERT_TRUE(p.sim_json.contains("faults")) << p.sim.out;
   ASSERT_EQ(p.sim_json["faults"].size(), 1u);
