@@ -102,6 +102,15 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", dur, in));
 }
 
+TEST(SitlE2e, SimulatorRefusesAnUnknownFault) {
+  const test::RunResult r = test::RunTool("float-sim", "sitl long-hover --domain 5 --fault wind@3");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("expected KIND@T"), std::string::npos) << r.out;
+  const test::RunResult r2 = test::RunTool("float-sim", "sitl long-hover --domain 5 --fault link-loss@soon");
+  EXPECT_EQ(r2.status, 1) << r2.out;
+  EXPECT_NE(r2.out.find("number of seconds"), std::string::npos) << r2.out;
+}
+
 TEST(SitlE2e, SimulatorGivesUpWithoutARuntime) {
   test::TempDir dir;
   const test::RunResult r = test::RunTool(

@@ -13,6 +13,14 @@ namespace flt::cli {
 namespace {
 
 volatile bool g_stop = false;
+
+// The vehicle parameters' px4_outputs (the map the runtime normalises with) where this build's
+// VehicleParams has it (the runtime-loop work adds it), else the documented default map.
+template <typename P>
+Px4OutputMap OutputsOf(const P& params) {
+  if constexpr (requires { params.px4_outputs; }) return params.px4_outputs;
+  else return Px4OutputMap{};
+}
 void OnSignal(int) { g_stop = true; }
 
 struct SitlArgs {
@@ -32,6 +40,7 @@ int Sitl(const SitlArgs& a) {
   if (!sim::MakeScenario(a.scenario, su.scenario, &sc, &error)) return Fail(cmd, error);
   sim::SitlOptions o;
   o.domain = a.domain;
+  o.outputs = OutputsOf(su.params);
   if (!px4::ParsePx4Version(a.px4.c_str(), &o.version))
     return Fail(cmd, "--px4 '" + a.px4 + "': supported releases are v1.15 and v1.16");
   if (!(a.odometry_hz >= 10 && a.odometry_hz <= 1000))
