@@ -31,6 +31,7 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/runtime/model/model_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc
   ${CMAKE_SOURCE_DIR}/runtime/loop/reference.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/px4/px4_msgs.cc
   ${CMAKE_SOURCE_DIR}/runtime/control/vehicle_params.cc)
 target_include_directories(float_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(float_fuzz_parsers PRIVATE ${FLOAT_FUZZ_FLAGS})

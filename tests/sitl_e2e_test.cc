@@ -1,0 +1,267 @@
+// Software in the loop over DDS on loopback: `float-sim sitl` as PX4 + vehicle in one process,
+// a runtime in another, a unique DDS domain per test. Position RMSE must be within 30 % (or
+// 2 mm) of the in-process `float-sim run` of the same scenario, controller and seed: the
+// extra error SITL may add is the transport and the unsynchronised loop phase (0..1 control
+// period of extra delay), nothing else differs.
+//   - Client*: the test-only loop of sitl_client.h (in this process) against float-sim sitl
+//     (the link and the simulator without float-runtime).
+//   - Runtime*: the real float-runtime binary (skipped, with the reason, where it is not built).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "runtime/control/vehicle_params.h"
+#include "runtime/model/model_file.h"
+#include "tests/sitl_client.h"
+#include "tests/test_util.h"
+
+namespace flt {
+namespace {
+
+int Domain(int offset) { return 20 + static_cast<int>(getpid() % 90) * 2 + offset; }  // <= 201
+
+struct Inputs {
+  ModelFile model;
+  VehicleParams params;
+};
+Inputs Load() {
+  Inputs in;
+  std::string m = std::string(FLOAT_SOURCE_DIR) + "/data/model.json";
+  std::string p = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
+  std::string error;
+  EXPECT_TRUE(LoadModelFile(m, &in.model, &error)) << error;
+  EXPECT_TRUE(LoadVehicleParams(p, &in.params, &error)) << error;
+  return in;
+}
+
+double InProcessRmse(const std::string& name, double duration_s, const Inputs& in) {
+  sim::ScenarioOptions so;
+  so.short_run = true;
+  sim::Scenario sc;
+  std::string error;
+  EXPECT_TRUE(sim::MakeScenario(name, so, &sc, &error)) << error;
+  if (duration_s > 0) sc.duration_s = std::min(sc.duration_s, duration_s);
+  ControllerKind kind;
+  EXPECT_TRUE(ParseControllerKind("proposed", &kind, &error));
+  sim::FlightOptions fo;
+  fo.seed = 1;
+  fo.log = false;
+  sim::FlightResult r;
+  EXPECT_TRUE(sim::RunFlight(sc, kind, in.params, in.model, fo, &r, &error)) << error;
+  return r.metrics["pos_rmse_mm"];
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  const std::string text = test::ReadFile(path);
+  if (text.empty()) return nlohmann::json::object();
+  return nlohmann::json::parse(text, nullptr, false);
+}
+
+// float-sim sitl in a background thread (its own --wait and the scenario bound its time).
+struct SimProcess {
+  test::RunResult result;
+  std::thread thread;
+  void Start(const std::string& args) {
+    thread = std::thread([this, args] { result = test::RunTool("float-sim", args); });
+  }
+  void Join() {
+    if (thread.joinable()) thread.join();
+  }
+};
+
+void ExpectClose(double sitl, double run) {
+  EXPECT_LE(std::abs(sitl - run), std::max(0.3 * run, 2.0)) << "sitl " << sitl << " mm, run " << run << " mm";
+}
+
+TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
+  const Inputs in = Load();
+  test::TempDir dir;
+  const double dur = 12.0;
+  const int domain = Domain(0);
+  SimProcess sim;
+  sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --duration " +
+            std::to_string(dur) + " --wait 20 --json " + dir.file("sitl.json"));
+  sim::ScenarioOptions so;
+  so.short_run = true;
+  sim::Scenario sc;
+  std::string error;
+  ASSERT_TRUE(sim::MakeScenario("long-hover", so, &sc, &error));
+  ControllerKind kind;
+  ASSERT_TRUE(ParseControllerKind("proposed", &kind, &error));
+  const test::ClientResult c = test::FlySitlClient(sc, kind, in.params, in.model, domain, dur + 1.0);
+  sim.Join();
+  ASSERT_TRUE(c.ok) << c.error;
+  ASSERT_EQ(sim.result.status, 0) << sim.result.out;
+  const nlohmann::json j = ReadJson(dir.file("sitl.json"));
+  ASSERT_TRUE(j.contains("pos_rmse_mm")) << sim.result.out;
+  EXPECT_EQ(j["status"], "success");
+  EXPECT_LT(j["max_tilt_deg"].get<double>(), 5.0);
+  EXPECT_GT(j["odometry_to_actuator_ms"]["n"].get<int>(), 100);
+  ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", dur, in));
+}
+
+TEST(SitlE2e, SimulatorRefusesAnUnknownFault) {
+  const test::RunResult r = test::RunTool("float-sim", "sitl long-hover --domain 5 --fault wind@3");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("expected KIND@T"), std::string::npos) << r.out;
+  const test::RunResult r2 = test::RunTool("float-sim", "sitl long-hover --domain 5 --fault link-loss@soon");
+  EXPECT_EQ(r2.status, 1) << r2.out;
+  EXPECT_NE(r2.out.find("number of seconds"), std::string::npos) << r2.out;
+}
+
+TEST(SitlE2e, SimulatorGivesUpWithoutARuntime) {
+  test::TempDir dir;
+  const test::RunResult r = test::RunTool(
+      "float-sim", "sitl long-hover --short --domain " + std::to_string(Domain(2)) + " --wait 1 --json " + dir.file("x.json"));
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("no runtime armed the vehicle"), std::string::npos) << r.out;
+  EXPECT_FALSE(test::FileExists(dir.file("x.json")));
+}
+
+
+// ---- The real float-runtime ---------------------------------------------------------------
+
+struct Pair {
+  test::RunResult sim, runtime;
+  nlohmann::json sim_json, rt_json;
+};
+
+// float-sim sitl and float-runtime side by side on one fresh domain; both bound their own time
+// (the simulator's --wait and the scenario, the runtime's start-up timeout and the reference).
+Pair FlyPair(const std::string& scenario, const std::string& sim_extra, const std::string& rt_extra,
+             int domain, const test::TempDir& dir) {
+  const std::string model = std::string(FLOAT_SOURCE_DIR) + "/data/model.json";
+  const std::string params = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
+  const std::string d = std::to_string(domain);
+  Pair p;
+  std::thread sim([&] {
+    p.sim = test::RunTool("float-sim", "sitl " + scenario + " --short --domain " + d + " --wait 25 --model " + model +
+                                           " --params " + params + " --json " + dir.file("sitl.json") + " " + sim_extra);
+  });
+  std::thread rt([&] {
+    p.runtime = test::RunTool("float-runtime", "--model " + model + " --params " + params + " --reference " + scenario +
+                                                   " --short --link dds --domain " + d + " --json " + dir.file("rt.json") +
+                                                   " --log " + dir.file("rt.csv") + " " + rt_extra);
+  });
+  sim.join();
+  rt.join();
+  p.sim_json = ReadJson(dir.file("sitl.json"));
+  p.rt_json = ReadJson(dir.file("rt.json"));
+  return p;
+}
+// A float-runtime built without the float_px4 library refuses --link dds with this message.
+#define SKIP_IF_RUNTIME_HAS_NO_DDS(p)                                                        \
+  if ((p).runtime.out.find("no PX4 DDS link") != std::string::npos)                          \
+  GTEST_SKIP() << "float-runtime was built without the PX4 DDS link: " << (p).runtime.out
+
+// Skips (with the reason) where float-runtime is not built or has no DDS link in this build.
+bool RuntimeMissing(std::string* why) {
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) {
+    *why = "float-runtime is not built in this tree (it comes from the runtime-loop branch)";
+    return true;
+  }
+  const test::RunResult r = test::RunTool("float-runtime", "--help");
+  if (r.out.find("--link") == std::string::npos) {
+    *why = "float-runtime has no --link option";
+    return true;
+  }
+  return false;
+}
+
+void PrintTiming(const Pair& p) {
+  if (p.rt_json.contains("cycle_us"))
+    std::printf("runtime cycle_us %s jitter_us %s latency_us %s alloc_share %s\n", p.rt_json["cycle_us"].dump().c_str(),
+                p.rt_json.value("jitter_us", nlohmann::json()).dump().c_str(),
+                p.rt_json.value("latency_us", nlohmann::json()).dump().c_str(),
+                p.rt_json.value("alloc_share", nlohmann::json()).dump().c_str());
+  if (p.sim_json.contains("odometry_to_actuator_ms"))
+    std::printf("sitl odometry_to_actuator_ms %s\n", p.sim_json["odometry_to_actuator_ms"].dump().c_str());
+}
+
+TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const Inputs in = Load();
+  test::TempDir dir;
+  const Pair p = FlyPair("long-hover", "--duration 15", "--duration 15", Domain(3), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
+  ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
+  PrintTiming(p);
+  EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
+  EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 5.0);
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", 15, in));
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out;
+  for (const auto& f : p.rt_json["failsafes"])  // none during the flight (after its end: the link goes)
+    EXPECT_GT(f["t_detect_s"].get<double>(), 14.9) << f.dump();
+}
+
+TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const Inputs in = Load();
+  test::TempDir dir;
+  const Pair p = FlyPair("8-shape", "", "", Domain(4), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
+  ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
+  PrintTiming(p);
+  EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in));
+}
+
+// Each fault through float-sim sitl --fault at T = 6 s of a hover: the runtime must detect it
+// within its stated detection time (vehicle.json "failsafe", README table) plus the transport
+// and one cycle, take the table's action, and the vehicle must stay upright.
+struct FaultCase {
+  const char* fault;
+  const char* detected_as;
+  const char* action;
+  double detect_s;  // stated detection time (link loss: the loop's timeout + the link's silence)
+  int domain_offset;
+};
+
+class SitlFault : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(SitlFault, RuntimeDetectsAndActs) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  const FaultCase& c = GetParam();
+  test::TempDir dir;
+  const double t_fault = 6.0;
+  const Pair p = FlyPair("long-hover", std::string("--duration 14 --fault ") + c.fault + "@" + std::to_string(t_fault),
+                         "--duration 14", Domain(5 + c.domain_offset), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out << "\n---\n" << p.sim.out;
+  ASSERT_TRUE(p.sim_json.contains("faults")) << p.sim.out;
+  ASSERT_EQ(p.sim_json["faults"].size(), 1u);
+  EXPECT_EQ(p.sim_json["faults"][0]["kind"], c.fault);
+  bool found = false;
+  for (const auto& f : p.rt_json["failsafes"]) {
+    if (f["kind"] != c.detected_as) continue;
+    found = true;
+    const double dt = f["t_detect_s"].get<double>() - t_fault;
+    EXPECT_GE(dt, -0.02) << f.dump();
+    EXPECT_LE(dt, c.detect_s + 0.05) << f.dump();  // + one cycle and the transport
+    EXPECT_EQ(f["action"], c.action) << f.dump();
+    break;
+  }
+  EXPECT_TRUE(found) << p.rt_json.dump(2);
+  EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 30.0) << p.sim_json.dump(2);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, SitlFault,
+    ::testing::Values(FaultCase{"odometry-loss", "odometry-stale", "blind-descent", 0.1, 0},
+                      FaultCase{"odometry-stale", "odometry-stale", "blind-descent", 0.1, 1},
+                      FaultCase{"odometry-nan", "state-invalid", "blind-descent", 0.02, 2},
+                      FaultCase{"link-loss", "link-loss", "motors-off", 0.3 + px4::Px4LinkOptions().peer_silence_s, 3}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) {
+      std::string n = i.param.fault;
+      for (char& ch : n)
+        if (ch == '-') ch = '_';
+      return n;
+    });
+
+}  // namespace
+}  // namespace flt
