@@ -456,6 +456,7 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   if (streaming && phase_ != LoopPhase::kDone) link_->PublishOffboardHeartbeat(now);
   const uint64_t t_pub = clock_->NowUs();
   cmd_.timestamp_us = t_pub;
+  cmd_.sample_us = odom_.timestamp_us;  // the odometry this command was computed from (latency)
   if (streaming && have_status_ && status_.offboard) link_->PublishActuators(cmd_);
   if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_) {
     link_->SendCommand(LinkCommand::kDisarm, t_pub);
