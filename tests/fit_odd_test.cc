@@ -9,6 +9,7 @@
 //    reaches the R^2 the truth itself reaches against the noisy data, within 10 %.
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
 #include <cmath>
 #include <random>
 
@@ -227,9 +228,10 @@ double R2(const std::vector<double>& y, const std::vector<double>& f) {
 //  - the truth itself against the noisy data (R^2 of sim/aero's values): the literal reading,
 //    R^2 >= 0.9 x that (weak: the fit before issue 11 met it too, with Fx_lower at 0.985);
 //  - what the fitted structure (second order) can reach at that noise: the unexplained share
-//    of the truth's noise plus the share the same fit leaves on the noiseless log (sim/aero's
-//    lift is sin-shaped, not a polynomial). 1 - R^2 within 10 % of that, for the components
-//    odd in a variable of both signs. The fit before issue 11 left 20x that in Fx_lower.
+//    of the truth's noise plus the share the second-order odd basis leaves of the noiseless
+//    truth (sim/aero's lift is sin-shaped, not a polynomial). 1 - R^2 within 10 % of that, for the components
+//    odd in a variable of both signs. The fit before issue 11 (plain monomials in the design
+//    matrix) left 22x that in Fx_lower on the simulated bench and 17x on the plan sweep.
 // The numbers are printed (the report of issue 11 quotes them).
 void CheckAgainstCeiling(const CsvTable& log, const CsvTable& noiseless, const char* what) {
   FloatAero aero;
@@ -275,8 +277,22 @@ void CheckAgainstCeiling(const CsvTable& log, const CsvTable& noiseless, const c
       }
     }
     const double r2 = R2(y, fit), ceiling = R2(y, truth);
-    // The noiseless fit's residual share, on this log's variance.
-    const double floor_rss = std::pow(exact.model.components.at(n).rmse, 2) * double(y.size());
+    // What the second-order structure leaves of the noiseless truth. Split components: least
+    // squares on the odd basis written out here (sign(d) * {|d|, eta1 |d|, eta2 |d|, d^2}), not
+    // through the code under test; Fz, Tz: the fit of the noiseless log.
+    double floor_rss = std::pow(exact.model.components.at(n).rmse, 2) * double(y.size());
+    if (n == "Fx_upper" || n == "Fx_lower") {
+      Eigen::MatrixXd B(y.size(), 4);
+      Eigen::VectorXd t(y.size());
+      size_t i = 0;
+      for (const auto& q : res.split.pairs) {
+        const double d = n == "Fx_upper" ? q.theta1 : q.theta2, a = std::abs(d), sg = d < 0 ? -1.0 : 1.0;
+        B.row(i) << sg * a, sg * q.eta1 * a, sg * q.eta2 * a, sg * a * a;
+        t[i] = truth[i];
+        ++i;
+      }
+      floor_rss = (B * B.colPivHouseholderQr().solve(t) - t).squaredNorm();
+    }
     double mean = 0, tss = 0;
     for (double v : y) mean += v / double(y.size());
     for (double v : y) tss += (v - mean) * (v - mean);
