@@ -285,6 +285,19 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
           q.units.push_back(pre[0] == 's' ? "1" : UnitOf(part->odd_in));
           q.words.push_back(std::string(pre[0] == 's' ? "the sign of " : "the magnitude of ") + part->odd_in);
         }
+        // Control: each part's odd family, sign(d) * (monomials in its throttles and |d| up to
+        // degree 3 that contain |d|), so the parts' own misfit gets no channel credit.
+        const int sg = static_cast<int>(q.names.size()) - 2, ab = sg + 1;
+        std::vector<int> vars = {ab};
+        for (const char* e : {"eta1", "eta2"}) {
+          const int c = q.index_of_name(e);
+          if (c >= 0 && std::find(q.inputs.begin(), q.inputs.end(), c) != q.inputs.end()) vars.push_back(c);
+        }
+        for (auto f : InputMonomials(vars, 3, ab)) {
+          f.push_back({sg, 1});
+          std::sort(f.begin(), f.end(), [](const Factor& a, const Factor& b) { return a.var < b.var; });
+          q.control_extra.push_back(f);
+        }
       }
     }
     if (!comp.odd_in.empty() && !composed) q.odd = q.index_of_name(comp.odd_in);

@@ -402,6 +402,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     Ctrl.resize(n, 0);
     if (p.odd < 0) Ctrl = Eigen::MatrixXd::Ones(n, 1);
     for (const auto& f : monos) Ctrl = HCat(Ctrl, TermColumn(p, f));
+    for (const auto& f : p.control_extra) Ctrl = HCat(Ctrl, TermColumn(p, f));
     if (deg < opt.control_degree)
       out->notes.push_back("control basis reduced to degree " + std::to_string(deg) + " (only " + std::to_string(n) + " rows)");
     break;

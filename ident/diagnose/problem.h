@@ -48,6 +48,9 @@ struct Problem {
   // hypothesis substitutes u -> u * c / c_ref in the model's own polynomial for these.
   std::vector<int> scalable;
   bool input_shape = true;         // offer higher-order and coupling hypotheses in the inputs
+  // More columns of the control basis (engine.h), for a model whose family is not a plain
+  // polynomial in `inputs` (the composed Fx: odd parts as sign * polynomial in |deflection|).
+  std::vector<std::vector<Factor>> control_extra;
   int time = -1;                   // time channel (s), or -1; drift hypotheses use it
   int odd = -1;                    // model odd in this input: evaluated as sign(x)*P(|x|)
   std::vector<int> line;           // source line of each row (messages), may be empty
