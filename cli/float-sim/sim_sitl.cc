@@ -50,6 +50,7 @@ int Sitl(const SitlArgs& a) {
   o.duration_s = a.duration_s;
   o.seed = a.setup.seed;
   o.estimator = su.flight.estimator;
+  o.plant = su.flight.plant;
   // float-sim run's estimator latency is the whole delay from the truth to the controller's
   // state. In SITL part of it is real: the sample's mean age when the runtime's unsynchronised
   // cycle picks it up (half the odometry period) and the loopback transport (~0.5 ms, measured:

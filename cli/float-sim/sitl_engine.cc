@@ -75,34 +75,17 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
   res.scenario = sc.name;
   res.controller = opt.controller;
   res.faults = opt.faults;
-  WrenchModel wm;
-  if (!wm.Configure(model, error)) return false;
   std::unique_ptr<px4::Px4FlightStackPeer> peer =
       px4::OpenPx4FlightStackPeer(opt.domain, opt.version, error);
   if (!peer) return false;
 
   // The plant, as float-sim run builds it.
-  PlantParams pp;
-  pp.body.mass = params.mass_kg;
-  pp.body.inertia = params.inertia;
-  pp.gravity = params.gravity;
-  pp.aero.z_upper_m = model.z_upper_m;
-  pp.aero.z_lower_m = model.z_lower_m;
-  if (sc.plant) sc.plant(&pp);
-  TruthPlant plant(pp);
-  if (sc.attach) sc.attach(&plant);
+  FlightStart start;
+  if (!MakeFlightStart(sc, params, model, opt.plant, {}, &start, error)) return false;
+  TruthPlant& plant = *start.plant;
+  const BodyState s0 = start.s0;
+  const Vec6 u0 = start.u0;
   ControlReference ref;
-  sc.reference(0.0, &ref);
-  BodyState s0;
-  s0.p = ref.p;
-  s0.q = Quat(ref.R);
-  double aux_trim[kMaxVars] = {};
-  for (size_t i = 0; i < model.auxiliary.size(); ++i) {
-    const VariableInfo& v = model.auxiliary[i];
-    aux_trim[i] = std::isfinite(v.seen_min) && std::isfinite(v.seen_max) ? 0.5 * (v.seen_min + v.seen_max) : 0.0;
-  }
-  const Vec6 u0 = HoverCommand(wm, params.mass_kg * params.gravity, aux_trim);
-  plant.Reset(s0, u0);
   const double dt = 1.0 / opt.physics_hz;
   const int sub = static_cast<int>(std::lround(opt.physics_hz / params.control_rate_hz));
   if (sub < 1 || std::abs(sub * params.control_rate_hz - opt.physics_hz) > 1e-6) {

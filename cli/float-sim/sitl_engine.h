@@ -25,6 +25,7 @@
 // (nothing out, nothing in: the last actuator command holds for COM_OF_LOSS_T = 1 s, then
 // PX4's own failsafe would take over and the flight ends).
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,7 @@ struct SitlOptions {
   double offboard_loss_s = 1.0;  // PX4 COM_OF_LOSS_T
   uint64_t seed = 1;
   EstimatorParams estimator;
+  std::optional<PlantParams> plant;  // plant file (--plant); empty: the nominal plant
   std::vector<SitlFault> faults;
   std::string controller = "proposed";  // label for the JSON (the runtime flies its own)
   const volatile bool* stop = nullptr;  // set by a signal handler: end the flight now

@@ -44,6 +44,42 @@ class Log {
 
 }  // namespace
 
+bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const ModelFile& model,
+                     const std::optional<PlantParams>& plant_file,
+                     const std::function<void(PlantParams*)>& override_fn, FlightStart* out,
+                     std::string* error) {
+  WrenchModel wm;
+  if (!wm.Configure(model, error)) return false;
+  PlantParams pp;
+  if (plant_file) {
+    pp = *plant_file;
+  } else {
+    pp.body.mass = params.mass_kg;
+    pp.body.inertia = params.inertia;
+    pp.gravity = params.gravity;
+  }
+  pp.aero.z_upper_m = model.z_upper_m;
+  pp.aero.z_lower_m = model.z_lower_m;
+  if (sc.plant) sc.plant(&pp);
+  if (override_fn) override_fn(&pp);
+  out->plant = std::make_unique<TruthPlant>(pp);
+  if (!out->plant->ok(error)) return false;
+  if (sc.attach) sc.attach(out->plant.get());
+  ControlReference ref;
+  sc.reference(0.0, &ref);
+  out->s0 = BodyState{};
+  out->s0.p = ref.p;
+  out->s0.q = Quat(ref.R);
+  double aux_trim[kMaxVars] = {};
+  for (size_t i = 0; i < model.auxiliary.size(); ++i) {
+    const VariableInfo& v = model.auxiliary[i];
+    aux_trim[i] = std::isfinite(v.seen_min) && std::isfinite(v.seen_max) ? 0.5 * (v.seen_min + v.seen_max) : 0.0;
+  }
+  out->u0 = HoverCommand(wm, params.mass_kg * params.gravity, aux_trim);
+  out->plant->Reset(out->s0, out->u0);
+  return true;
+}
+
 bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehicleParams& params,
                const ModelFile& model, const FlightOptions& opt, FlightResult* out,
                std::string* error) {
@@ -79,37 +115,11 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   FlightController ctrl;
   if (!ctrl.Configure(kind, params, std::move(alloc), error)) return false;
 
-  // Plant.
-  PlantParams pp;
-  if (opt.plant) {
-    pp = *opt.plant;
-  } else {
-    pp.body.mass = params.mass_kg;
-    pp.body.inertia = params.inertia;
-    pp.gravity = params.gravity;
-  }
-  pp.aero.z_upper_m = model.z_upper_m;
-  pp.aero.z_lower_m = model.z_lower_m;
-  if (sc.plant) sc.plant(&pp);
-  if (opt.plant_override) opt.plant_override(&pp);
-  TruthPlant plant(pp);
-  if (!plant.ok(error)) return false;
-  if (sc.attach) sc.attach(&plant);
-
-  ControlReference ref;
-  sc.reference(0.0, &ref);
-  BodyState s0;
-  s0.p = ref.p;
-  s0.q = Quat(ref.R);
-  // Initial trim; an extended model is trimmed at the middle of the auxiliary ranges it was
-  // fitted on (the controller takes over from the first step).
-  double aux_trim[kMaxVars] = {};
-  for (size_t i = 0; i < model.auxiliary.size(); ++i) {
-    const VariableInfo& v = model.auxiliary[i];
-    aux_trim[i] = std::isfinite(v.seen_min) && std::isfinite(v.seen_max) ? 0.5 * (v.seen_min + v.seen_max) : 0.0;
-  }
-  const Vec6 u0 = HoverCommand(wm, params.mass_kg * params.gravity, aux_trim);
-  plant.Reset(s0, u0);
+  FlightStart start;
+  if (!MakeFlightStart(sc, params, model, opt.plant, opt.plant_override, &start, error)) return false;
+  TruthPlant& plant = *start.plant;
+  const BodyState s0 = start.s0;
+  const Vec6 u0 = start.u0;
   const double dt = 1.0 / opt.physics_hz;
   const int sub = static_cast<int>(std::lround(opt.physics_hz / params.control_rate_hz));
   if (sub < 1 || std::abs(sub * params.control_rate_hz - opt.physics_hz) > 1e-6) {
@@ -173,6 +183,7 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   }
 
   FlightTrace tr;
+  ControlReference ref;
   ControlOutput co;
   double aux_now[kMaxVars] = {};  // read by the allocator until the next SetAuxiliary
   Vec6 u_cmd = u0;

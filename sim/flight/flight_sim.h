@@ -58,6 +58,22 @@ struct FlightResult {
   int alloc_limited_steps = 0, steps = 0;
 };
 
+// The truth plant a flight starts with, built one way for float-sim run, float-sim sitl and the
+// runtime's in-process simulator link: the plant file's parameters (or, without one, the nominal
+// plant with the vehicle parameters' mass, inertia and gravity), the model's rotor heights, the
+// scenario's world, then `override_fn`; the scenario's attachments; at rest on the reference's
+// first point with the model's hover command (an extended model trimmed at the middle of the
+// auxiliary ranges it was fitted on).
+struct FlightStart {
+  std::unique_ptr<TruthPlant> plant;
+  BodyState s0;
+  Vec6 u0 = Vec6::Zero();
+};
+bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const ModelFile& model,
+                     const std::optional<PlantParams>& plant_file,
+                     const std::function<void(PlantParams*)>& override_fn, FlightStart* out,
+                     std::string* error);
+
 bool RunFlight(const Scenario& scenario, const ControllerKind& kind, const VehicleParams& params,
                const ModelFile& model, const FlightOptions& options, FlightResult* out,
                std::string* error);

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <limits>
 
-#include "sim/flight/stand_in_allocator.h"
+#include "sim/flight/flight_sim.h"
 
 namespace flt::sim {
 namespace {
@@ -47,24 +47,11 @@ bool SimVehicleLink::Configure(const Scenario& sc, const VehicleParams& params, 
                                const SimLinkOptions& opt, std::string* error) {
   sc_ = sc;
   opt_ = opt;
-  WrenchModel wm;
-  if (!wm.Configure(model, error)) return false;
-  PlantParams pp;
-  pp.body.mass = params.mass_kg;
-  pp.body.inertia = params.inertia;
-  pp.gravity = params.gravity;
-  pp.aero.z_upper_m = model.z_upper_m;
-  pp.aero.z_lower_m = model.z_lower_m;
-  if (sc.plant) sc.plant(&pp);
-  plant_ = std::make_unique<TruthPlant>(pp);
-  if (sc.attach) sc.attach(plant_.get());
-  ControlReference ref;
-  sc.reference(0.0, &ref);
-  BodyState s0;
-  s0.p = ref.p;
-  s0.q = Quat(ref.R);
-  u_cmd_ = HoverCommand(wm, params.mass_kg * params.gravity);
-  plant_->Reset(s0, u_cmd_);
+  FlightStart start;
+  if (!MakeFlightStart(sc, params, model, opt.plant, {}, &start, error)) return false;
+  plant_ = std::move(start.plant);
+  const BodyState s0 = start.s0;
+  u_cmd_ = start.u0;
   physics_us_ = static_cast<uint64_t>(std::llround(1e6 / opt.physics_hz));
   odom_period_us_ = static_cast<uint64_t>(std::llround(1e6 / params.control_rate_hz));
   if (physics_us_ == 0 || odom_period_us_ % physics_us_ != 0) {

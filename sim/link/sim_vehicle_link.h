@@ -13,6 +13,7 @@
 // from the start of the flight. It records the truth for the float-sim run metrics.
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,7 @@ struct SimLinkOptions {
   uint64_t seed = 1;
   double physics_hz = 1000.0;
   EstimatorParams estimator;
+  std::optional<PlantParams> plant;  // plant file; empty: the nominal plant
   std::vector<SimFault> faults;
   double heartbeat_required_s = 1.0;  // PX4: setpoints for a second before offboard
 };
