@@ -42,7 +42,13 @@ endif()
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# Ipopt: the paper-faithful reference allocator (backend "ipopt"). The vehicle does not need it
+# (the fast allocator flies), and Debian's coinor-libipopt-dev cannot be installed for two
+# architectures at once, so the aarch64 cross build leaves it out.
+option(FLOAT_WITH_IPOPT "build the Ipopt reference allocator (allocator backend ipopt)" ON)
+if(FLOAT_WITH_IPOPT)
+  pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+endif()
 
 add_compile_definitions(FLOAT_VERSION="${PROJECT_VERSION}")
 # Eigen's headers trigger warnings that are not ours.

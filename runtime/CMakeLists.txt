@@ -3,14 +3,22 @@
 # except runtime/io/px4/ (the PX4 DDS link, library float_px4 below, the only DDS user).
 file(GLOB_RECURSE FLOAT_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 list(FILTER FLOAT_RUNTIME_SOURCES EXCLUDE REGEX "/runtime/io/px4/")
+if(NOT FLOAT_WITH_IPOPT)
+  list(FILTER FLOAT_RUNTIME_SOURCES EXCLUDE REGEX "/runtime/alloc/ipopt_allocator\\.cc$")
+endif()
 add_library(float_runtime ${FLOAT_RUNTIME_SOURCES})
 target_include_directories(float_runtime PUBLIC ${CMAKE_SOURCE_DIR})
 # zlib and libzstd: the CSV reader reads compressed logs (.csv.gz, .csv.zst) directly.
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
-target_link_libraries(float_runtime PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::IPOPT
+target_link_libraries(float_runtime PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE ZLIB::ZLIB PkgConfig::ZSTD Threads::Threads)
+if(FLOAT_WITH_IPOPT)
+  target_link_libraries(float_runtime PUBLIC PkgConfig::IPOPT)
+else()
+  target_compile_definitions(float_runtime PRIVATE FLOAT_NO_IPOPT=1)
+endif()
 
 # The PX4 uXRCE-DDS link (Fast-DDS 2.9 from Debian libfastrtps-dev): message codec, frame
 # conversions, the runtime's VehicleLink and the flight-stack peer float-sim sitl plays.

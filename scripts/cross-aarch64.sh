@@ -4,7 +4,9 @@
 # vehicle build is known to work. Runtime-only configuration (-DFLOAT_RUNTIME_ONLY=ON): no
 # Ceres, no OpenSSL, no gnuplot, no tests. Slow (a full compile); kept out of CI.
 #   Needs root (or sudo) to install: g++-aarch64-linux-gnu, qemu-user, the arch-independent
-#   headers (libeigen3-dev, nlohmann-json3-dev, libcli11-dev) and coinor-libipopt-dev:arm64.
+#   headers (libeigen3-dev, nlohmann-json3-dev, libcli11-dev, libfast-float-dev) and the arm64
+#   libraries (zlib, zstd, Fast-DDS). No Ipopt: coinor-libipopt-dev is not multiarch (its arm64
+#   package would remove the native one), and the vehicle flies the fast allocator.
 #   Output: build-aarch64/bin/float-runtime (ELF aarch64).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +16,8 @@ if ! dpkg --print-foreign-architectures | grep -qx arm64; then
   $SUDO dpkg --add-architecture arm64
   $SUDO apt-get update -qq
 fi
-need=(g++-aarch64-linux-gnu qemu-user cmake pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev coinor-libipopt-dev:arm64)
+need=(g++-aarch64-linux-gnu qemu-user cmake pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev libfast-float-dev
+      zlib1g-dev:arm64 libzstd-dev:arm64 libfastrtps-dev:arm64 libfastcdr-dev:arm64)
 missing=()
 for p in "${need[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -36,7 +39,7 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 set(CMAKE_LIBRARY_ARCHITECTURE aarch64-linux-gnu)
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig)
 TC
-cmake -S . -B build-aarch64 -DCMAKE_BUILD_TYPE=Release -DFLOAT_RUNTIME_ONLY=ON \
+cmake -S . -B build-aarch64 -DCMAKE_BUILD_TYPE=Release -DFLOAT_RUNTIME_ONLY=ON -DFLOAT_WITH_IPOPT=OFF \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/build-aarch64/toolchain.cmake" >/dev/null
 cmake --build build-aarch64 -j"$(nproc)" --target float-runtime
 file build-aarch64/bin/float-runtime 2>/dev/null || true

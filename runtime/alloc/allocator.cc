@@ -23,7 +23,14 @@ std::unique_ptr<Allocator> MakeAllocator(const std::string& backend, const Model
                                          const AllocatorConfig& config, std::string* error) {
   if (backend == "lca") return MakeLcaAllocator(model, config, error);
   if (backend == "fast" || backend == "nlca") return MakeFastAllocator(model, config, error);
+#ifdef FLOAT_NO_IPOPT
+  if (backend == "ipopt") {
+    *error = "allocator backend 'ipopt': this build has no Ipopt (configured with -DFLOAT_WITH_IPOPT=OFF)";
+    return nullptr;
+  }
+#else
   if (backend == "ipopt") return MakeIpoptAllocator(model, config, error);
+#endif
   *error = "unknown allocator backend '" + backend + "' (choose lca, fast or ipopt)";
   return nullptr;
 }
