@@ -23,6 +23,11 @@ add_compile_options(-Wall -Wextra -Wpedantic -Werror -Wno-restrict)
 if(FLOAT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen picks its own offset ("handmade") aligned allocator when __SANITIZE_ADDRESS__ is set,
+  # plain malloc otherwise. Ceres is built without ASan, so an Eigen template instantiated on
+  # both sides (the linker keeps one) allocated one way and freed the other: ASan's bad-free in
+  # Ceres' covariance. ASan's malloc is 16-byte aligned (checked), so plain malloc is correct.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # What goes on the vehicle only: float_runtime, the simulator library (scenarios, in-process

@@ -6,6 +6,8 @@ cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 cmake -S . -B build-test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLOAT_SANITIZE=ON -DFLOAT_BENCH=OFF >/dev/null
 cmake --build build-test -j"$(nproc)"
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1"
+# new_delete_type_mismatch=0: Fast-DDS 2.9 (Debian's libfastrtps) deletes its RTPSWriter through
+# a base of another size inside the library; everything else of ASan stays on.
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:new_delete_type_mismatch=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 ctest --test-dir build-test --output-on-failure -j"$(nproc)" "$@"

@@ -12,12 +12,14 @@
 #include <sstream>
 
 namespace {
-std::atomic<int> g_armed{0};
+// Armed per thread: a guard counts the allocations of the thread that holds it, not those of
+// the helper threads that own allocation by design (the log writer, the DDS outbox writer).
+thread_local bool t_armed = false;
 std::atomic<size_t> g_count{0};
 }  // namespace
 
 void* operator new(std::size_t n) {
-  if (g_armed.load(std::memory_order_relaxed)) g_count.fetch_add(1, std::memory_order_relaxed);
+  if (t_armed) g_count.fetch_add(1, std::memory_order_relaxed);
   void* p = std::malloc(n ? n : 1);
   if (!p) throw std::bad_alloc();
   return p;
@@ -30,7 +32,7 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 // The nothrow forms too, so that every plain new/delete pair goes through malloc/free here
 // (otherwise ASan's own nothrow new meets this delete and reports a mismatch).
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_armed.load(std::memory_order_relaxed)) g_count.fetch_add(1, std::memory_order_relaxed);
+  if (t_armed) g_count.fetch_add(1, std::memory_order_relaxed);
   return std::malloc(n ? n : 1);
 }
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
@@ -41,9 +43,9 @@ namespace flt::test {
 
 AllocationGuard::AllocationGuard() {
   g_count = 0;
-  g_armed = 1;
+  t_armed = true;
 }
-AllocationGuard::~AllocationGuard() { g_armed = 0; }
+AllocationGuard::~AllocationGuard() { t_armed = false; }
 size_t AllocationGuard::count() const { return g_count.load(); }
 
 TempDir::TempDir() {

@@ -6,7 +6,8 @@
 
 namespace flt::test {
 
-// Counts calls of the global operator new while armed (this file replaces operator new for
+// Counts calls of the global operator new made by the guarding thread while armed (other
+// threads, e.g. a log writer, are not counted; this file replaces operator new for
 // every test executable). Use: AllocationGuard g; ...code...; EXPECT_EQ(g.count(), 0u);
 class AllocationGuard {
  public:
