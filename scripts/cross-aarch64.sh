@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Cross-builds the vehicle binary float-runtime for aarch64 (e.g. the Jetson companion
-# computer) with Debian multiarch, and smoke-runs `float-runtime --help` under qemu-user, so the
-# vehicle build is known to work. Runtime-only configuration (-DFLOAT_RUNTIME_ONLY=ON): no
-# Ceres, no OpenSSL, no gnuplot, no tests. Slow (a full compile); kept out of CI.
+# computer) with Debian multiarch, and smoke-runs it under qemu-user (--help, then a 3 s hover on
+# the in-process simulator link), so the vehicle build is known to build and fly. The DDS link is
+# not exercised under qemu: with qemu-user 7.2 the emulated runtime binds its loopback sockets but
+# never discovers a native peer (seen with `qemu-aarch64 -strace`; not pursued further).
+# Runtime-only configuration (-DFLOAT_RUNTIME_ONLY=ON): no Ceres, no OpenSSL, no gnuplot, no tests. Slow (a full compile); kept out of CI.
 #   Needs root (or sudo) to install: g++-aarch64-linux-gnu, qemu-user, the arch-independent
 #   headers (libeigen3-dev, nlohmann-json3-dev, libcli11-dev, libfast-float-dev) and the arm64
 #   libraries (zlib, zstd, Fast-DDS). No Ipopt: coinor-libipopt-dev is not multiarch (its arm64
@@ -17,7 +19,7 @@ if ! dpkg --print-foreign-architectures | grep -qx arm64; then
   $SUDO apt-get update -qq
 fi
 need=(g++-aarch64-linux-gnu qemu-user cmake pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev libfast-float-dev
-      zlib1g-dev:arm64 libzstd-dev:arm64 libfastrtps-dev:arm64 libfastcdr-dev:arm64)
+      libc6:arm64 zlib1g-dev:arm64 libzstd-dev:arm64 libfastrtps-dev:arm64 libfastcdr-dev:arm64)
 missing=()
 for p in "${need[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -43,6 +45,18 @@ cmake -S . -B build-aarch64 -DCMAKE_BUILD_TYPE=Release -DFLOAT_RUNTIME_ONLY=ON -
   -DCMAKE_TOOLCHAIN_FILE="$PWD/build-aarch64/toolchain.cmake" >/dev/null
 cmake --build build-aarch64 -j"$(nproc)" --target float-runtime
 file build-aarch64/bin/float-runtime 2>/dev/null || true
-echo "cross-aarch64: smoke run under qemu-aarch64"
-qemu-aarch64 -L /usr/aarch64-linux-gnu build-aarch64/bin/float-runtime --help | head -5
-echo "cross-aarch64: ok (build-aarch64/bin/float-runtime)"
+# The sysroot for qemu is / (the multiarch arm64 libc the arm64 libraries above pull in), not
+# the cross toolchain's /usr/aarch64-linux-gnu: with that one, qemu-user 7.2 hangs in the first
+# pthread_create (checked with a three-line std::thread program).
+QEMU="qemu-aarch64 -L /"
+echo "cross-aarch64: smoke run under qemu-aarch64: --help"
+$QEMU build-aarch64/bin/float-runtime --help | head -3
+# A real flight, not only --help: 3 s of hover on the in-process simulator (controller, L1,
+# allocator, loop, log writer thread, summary), which must end in status "success".
+echo "cross-aarch64: smoke flight under qemu-aarch64: long-hover on the in-process simulator"
+smoke=$(mktemp -d)
+trap 'rm -rf "$smoke"' EXIT
+$QEMU build-aarch64/bin/float-runtime --model data/model.json --params data/vehicle.json \
+  --reference long-hover --link sim --duration 3 --log "$smoke/flight.csv" --json "$smoke/summary.json"
+grep -q '"status": *"success"' "$smoke/summary.json" || { echo "cross-aarch64: smoke flight failed"; cat "$smoke/summary.json"; exit 1; }
+echo "cross-aarch64: ok (build-aarch64/bin/float-runtime; $(($(wc -l <"$smoke/flight.csv") - 1)) log rows)"

@@ -12,7 +12,9 @@ FUZZ_SECONDS="${FUZZ_SECONDS:-30}"
 FUZZ_TARGETS="${FUZZ_TARGETS:-$(cd fuzz && ls *_fuzz.cc | sed 's/_fuzz\.cc$//' | xargs)}"
 # clang and its sanitizer/libFuzzer runtime (Debian 12: clang 14).
 FLOAT_EXTRA_PACKAGES="clang libclang-rt-14-dev ${FLOAT_EXTRA_PACKAGES:-}" ./scripts/setup.sh
-cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+# -g1: line tables are all the crash reports need, and the build is faster than with -g.
+cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+  -DCMAKE_CXX_COMPILER=clang++ \
   -DFLOAT_FUZZ=ON -DFLOAT_TESTS=OFF -DFLOAT_BENCH=OFF >/dev/null
 targets=()
 for t in $FUZZ_TARGETS; do targets+=("fuzz_$t"); done

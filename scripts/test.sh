@@ -4,7 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-cmake -S . -B build-test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLOAT_SANITIZE=ON -DFLOAT_BENCH=OFF >/dev/null
+# -O1 -g1: what the sanitizers' own documentation recommends (line tables suffice for their stack
+# traces); it compiles several times faster than -O2 -g (the Ceres-heavy files most).
+cmake -S . -B build-test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+  -DFLOAT_SANITIZE=ON -DFLOAT_BENCH=OFF >/dev/null
 cmake --build build-test -j"$(nproc)"
 # new_delete_type_mismatch=0: Fast-DDS 2.9 (Debian's libfastrtps) deletes its RTPSWriter through
 # a base of another size inside the library; everything else of ASan stays on.

@@ -5,9 +5,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 get_filename_component(FLOAT_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 file(GLOB FLOAT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+# The shared helpers (allocation guard, tool runner, paths) compiled once for every test.
+add_library(float_test_util OBJECT test_util.cc)
+target_include_directories(float_test_util PRIVATE ${CMAKE_SOURCE_DIR})
+target_compile_definitions(float_test_util PRIVATE
+  FLOAT_SHARED_DIR="${FLOAT_SHARED_DIR}"
+  FLOAT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 foreach(src ${FLOAT_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src} test_util.cc)
+  add_executable(${name} ${src} $<TARGET_OBJECTS:float_test_util>)
   target_link_libraries(${name} PRIVATE float_ident float_sim float_runtime CLI11::CLI11 GTest::gtest GTest::gtest_main)
   # The PX4 DDS link's tests (px4_*_test, sitl_*_test) also link Fast-DDS through float_px4.
   if(name MATCHES "^(px4|sitl)_")
