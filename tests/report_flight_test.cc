@@ -91,6 +91,20 @@ TEST(ReportFlight, MetricsOfAFlightWithKnownErrors) {
   EXPECT_TRUE(sum.notes.empty() || sum.notes[0].find("limits") != std::string::npos);
 }
 
+// The runtime's log has no solve before arming and after disarming (empty cells, read as NaN):
+// those cycles are not in the mean (a runtime log gave a NaN mean before).
+TEST(ReportFlight, SolveTimeSkipsCyclesWithoutASolve) {
+  CsvTable log = SynthFlight();
+  std::vector<double>& solve = log.cols[log.find("solve_us")];
+  for (size_t i = 0; i < 100; ++i) solve[i] = std::nan("");
+  report::FlightReportOptions opt;
+  std::string html, err;
+  report::FlightReportSummary sum;
+  ASSERT_TRUE(report::BuildFlightReport(log, opt, &html, &sum, &err)) << err;
+  EXPECT_NEAR(sum.metrics["solve_mean_ms"], 0.2, 1e-3);  // still 100 and 300 us alternating
+  EXPECT_NEAR(sum.metrics["solve_max_ms"], 0.3, 1e-12);
+}
+
 TEST(ReportFlight, RequiredColumnsAndMissingGroups) {
   CsvTable log = SynthFlight();
   // Without z: refused, naming the column.

@@ -167,12 +167,17 @@ bool BuildFlightReport(const CsvTable& table, const FlightReportOptions& opt, st
   }
   const std::vector<double>* solve = log.col("solve_us");
   if (solve) {
+    // Cycles without a solve (the runtime's log leaves the cell empty before arming and after
+    // disarming) are not part of the mean.
     double s = 0, mx = 0;
+    size_t solved = 0;
     for (double v : *solve) {
+      if (!std::isfinite(v)) continue;
       s += v;
       mx = std::max(mx, v);
+      ++solved;
     }
-    sum.metrics["solve_mean_ms"] = s / double(n) / 1000.0;
+    sum.metrics["solve_mean_ms"] = solved ? s / double(solved) / 1000.0 : std::nan("");
     sum.metrics["solve_max_ms"] = mx / 1000.0;
   }
   const std::vector<double>* status = log.col("alloc_status");
