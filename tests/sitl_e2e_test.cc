@@ -180,6 +180,17 @@ void PrintTiming(const Pair& p) {
     std::printf("sitl odometry_to_actuator_ms %s\n", p.sim_json["odometry_to_actuator_ms"].dump().c_str());
 }
 
+// A normal flight: float-sim sitl plays on past the scenario's end, so the runtime lands on
+// odometry and disarms; no failsafe fires, and the simulator saw the disarm.
+void ExpectLandedWithoutFailsafe(const Pair& p) {
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out;
+  EXPECT_EQ(p.rt_json["status"], "success") << p.runtime.out;
+  EXPECT_TRUE(p.rt_json["failsafes"].empty()) << p.rt_json["failsafes"].dump();
+  bool disarmed = false;
+  for (const auto& e : p.sim_json["events"]) disarmed |= e["kind"] == "disarmed";
+  EXPECT_TRUE(disarmed) << p.sim.out;
+}
+
 TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
   std::string why;
   if (RuntimeMissing(&why)) GTEST_SKIP() << why;
@@ -192,9 +203,7 @@ TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
   EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 5.0);
   ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", 15, in));
-  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out;
-  for (const auto& f : p.rt_json["failsafes"])  // none during the flight (after its end: the link goes)
-    EXPECT_GT(f["t_detect_s"].get<double>(), 14.9) << f.dump();
+  ExpectLandedWithoutFailsafe(p);
 }
 
 TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
@@ -208,6 +217,7 @@ TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
   PrintTiming(p);
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
   ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in));
+  ExpectLandedWithoutFailsafe(p);
 }
 
 // Each fault through float-sim sitl --fault at T = 6 s of a hover: the runtime must detect it

@@ -28,7 +28,7 @@ struct SitlArgs {
   std::string scenario, controller = "proposed", json, px4 = "v1.16";
   int domain = -1;
   std::vector<std::string> faults;
-  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1;
+  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1, landing_s = 15;
 };
 
 int Sitl(const SitlArgs& a) {
@@ -47,6 +47,8 @@ int Sitl(const SitlArgs& a) {
     return Fail(cmd, "--odometry-hz must be within 10..1000 Hz");
   o.odometry_hz = a.odometry_hz;
   o.wait_s = a.wait_s;
+  if (!(a.landing_s >= 0 && a.landing_s <= 600)) return Fail(cmd, "--landing-s must be within 0..600 s");
+  o.landing_s = a.landing_s;
   o.duration_s = a.duration_s;
   o.seed = a.setup.seed;
   o.estimator = su.flight.estimator;
@@ -93,7 +95,7 @@ void AddSitl(CLI::App& app, int* status) {
       "arm 400/1), holds the vehicle at the scenario's start until the first actuator command in\n"
       "offboard (t = 0), then flies the truth plant in real time. Exits when the scenario ends;\n"
       "the JSON has the 'float-sim run' metrics on the truth, max_tilt_deg, the injected faults\n"
-      "and the events seen (offboard, armed, disarmed, motors-off, touchdown, ...).\n"
+      "and the events seen (offboard, armed, scenario-end, disarmed, motors-off, touchdown, ...).\n"
       "Exit status: 0 success, 2 the flight failed or ended early, 1 error (e.g. no runtime).");
   c->add_option("scenario", a->scenario, "scenario name (as float-sim run)")->required();
   c->add_option("--domain", a->domain, "DDS domain id, 0..232 (one per test run)")->required()->check(CLI::Range(0, 232));
@@ -106,6 +108,9 @@ void AddSitl(CLI::App& app, int* status) {
   c->add_option("--latency-ms", a->latency_ms,
                 "simulated estimator latency, ms (default: float-sim run's minus the real part of the delay: half the odometry period + 0.5 ms transport)");
   c->add_option("--duration", a->duration_s, "end the flight after S s (default: the scenario's end)");
+  c->add_option("--landing-s", a->landing_s,
+                "after the scenario's end (the metrics are complete) keep playing PX4 and the vehicle until the runtime disarms, at most this long, s")
+      ->capture_default_str();
   c->add_option("--controller,-c", a->controller, "controller name for the JSON (the runtime flies its own)")->capture_default_str();
   AddFlightSetupOptions(c, &a->setup);
   c->callback([a, status] { *status = Sitl(*a); });

@@ -143,6 +143,9 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
   std::deque<Sent> sent;  // recent odometry: for the latency of the commands computed from it
   bool status_dirty = true;
   bool ended = false;
+  // Past the scenario's end the metrics are complete, but PX4 and the vehicle do not vanish: the
+  // runtime lands and disarms on odometry, so both keep playing until then (at most landing_s).
+  bool past_end = false;
   double link_cut_at = -1;
   std::string end_reason;
   uint64_t last_loop_us = now_us();
@@ -205,7 +208,7 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
             status_dirty = true;
             event("disarmed", now);
             if (flying) {
-              end_reason = "disarmed";
+              if (!past_end) end_reason = "disarmed";
               ended = true;
             }
           }
@@ -243,7 +246,7 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
       }
       if (flying && status.nav_state == px4::kNavStateOffboard && !signal.Valid(now, opt.offboard_loss_s)) {
         event("offboard-lost", now, "offboard_control_mode stream stopped (COM_OF_LOSS_T)");
-        end_reason = "offboard signal lost";
+        if (!past_end) end_reason = "offboard signal lost";
         ended = true;
       }
     }
@@ -261,8 +264,19 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
     if (flying && !ended) {
       const double target = scenario_t(now);
       while (!ended && (step + 1) * dt <= target + 1e-9) {
-        if (step % sub == 0) {
-          const double t = static_cast<double>(step) * dt;
+        const double t_step = static_cast<double>(step) * dt;
+        if (past_end && t_step >= duration + opt.landing_s) {
+          event("landing-timeout", now, "the runtime did not disarm within --landing-s of the scenario's end");
+          ended = true;
+          break;
+        }
+        if (past_end && plant.state().p.z() < 0.02) {
+          event("touchdown", now, "z < 2 cm, vz " + std::to_string(plant.state().v.z()) + " m/s");
+          ended = true;
+          break;
+        }
+        if (!past_end && step % sub == 0) {
+          const double t = t_step;
           sc.reference(t, &ref);
           const BodyState& s = plant.state();
           const Mat3 R = s.q.toRotationMatrix();
@@ -309,8 +323,8 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
           }
           if (t >= duration - 1e-9) {
             end_reason = "scenario end";
-            ended = true;
-            break;
+            event("scenario-end", now, "metrics complete; playing on until the runtime disarms");
+            past_end = true;
           }
           if (link_cut && t >= link_cut_at + opt.offboard_loss_s) {
             event("px4-failsafe", now, "offboard lost for COM_OF_LOSS_T after link-loss: PX4 takes over");

@@ -53,6 +53,7 @@ struct SitlOptions {
   double wait_s = 30;        // a runtime must arm and command within this, else an error
   double duration_s = -1;    // < 0: the scenario's duration
   double offboard_loss_s = 1.0;  // PX4 COM_OF_LOSS_T
+  double landing_s = 15;         // after the scenario's end: keep playing until the runtime disarms
   uint64_t seed = 1;
   EstimatorParams estimator;
   std::optional<PlantParams> plant;  // plant file (--plant); empty: the nominal plant
