@@ -7,6 +7,7 @@
 #include "ident/steady.h"
 #include "runtime/io/atomic_file.h"
 #include "sim/bench/bench_simulator.h"
+#include "sim/plant/plant_file.h"
 
 namespace flt::cli {
 
@@ -78,11 +79,16 @@ static void AddSimulateBenchCommand(CLI::App& app, int* status) {
       "The truth: rotor thrust quadratic in throttle with coaxial loss, surface lift peaking at 40 deg\n"
       "in the local downwash, thrust loss growing with deflection, rotor and surface yaw torque\n"
       "(see sim/aero/float_aero.h). Vertical rig rows carry Fz and Tz, lateral rig rows carry Fx\n"
-      "with the upper deflection reversed in pairs. --raw writes the sensor time series instead.");
+      "with the upper deflection reversed in pairs. --raw writes the sensor time series instead.\n"
+      "--plant FILE: the bench of that plant's vehicle (its rotor_gain and surface_gain on the\n"
+      "built-in truth), so that a plant variant comes with the model its own bench identifies:\n"
+      "  float-ident simulate-bench --plant data/plant-pitch-inflow.json -o bench.csv\n"
+      "  float-ident fit bench.csv -o model.json");
   struct Args {
     std::string out = "bench.csv";
     BenchOptions opt;
     bool raw = false;
+    std::string plant;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("-o,--output", a->out, "log to write")->capture_default_str();
@@ -92,16 +98,33 @@ static void AddSimulateBenchCommand(CLI::App& app, int* status) {
   cmd->add_option("--force-noise", a->opt.force_noise_n, "steady force noise, N (1 sigma)")->capture_default_str();
   cmd->add_option("--torque-noise", a->opt.torque_noise_nm, "steady torque noise, N*m (1 sigma)")->capture_default_str();
   cmd->add_flag("--raw", a->raw, "write the raw time series (for 'steady')");
+  cmd->add_option("--plant", a->plant, "plant file (float-plant JSON) whose vehicle the bench measures (default: the nominal truth)");
   cmd->add_option("--rate", a->opt.rate_hz, "raw: sample rate, Hz")->capture_default_str();
   cmd->add_option("--record", a->opt.record_s, "raw: recording time per setpoint, s")->capture_default_str();
   cmd->add_option("--unsettled-every", a->opt.unsettled_every, "raw: every k-th setpoint never settles (0: none)")->capture_default_str();
   cmd->callback([a, status]() {
     FloatAero aero;
+    std::string what_plant;  // empty: the nominal truth (the header as before --plant existed)
+    if (!a->plant.empty()) {
+      sim::PlantFile pf;
+      std::string e;
+      if (!sim::LoadPlantFile(a->plant, &pf, &e)) {
+        *status = Fail("simulate-bench", e);
+        return;
+      }
+      if (pf.params.aero_model) {
+        *status = Fail("simulate-bench", a->plant + ": its aerodynamics are a model file (aero.source \"model\"); a bench "
+                                         "simulation measures the built-in truth only");
+        return;
+      }
+      aero = FloatAero(sim::BuiltinAeroParams(pf.params));
+      what_plant = ", plant " + a->plant;
+    }
     CsvTable t = a->raw ? SimulateRawBench(aero, a->opt) : SimulateSteadyBench(aero, a->opt);
     std::string err;
     const std::string what = a->raw ? "raw" : "steady";
     if (!WriteFileAtomically(a->out, FormatCsv(t, {"FLOAT bench log, simulated (" + what + ") by float-ident simulate-bench, seed " +
-                                                       std::to_string(a->opt.seed),
+                                                       std::to_string(a->opt.seed) + what_plant,
                                                    "units: eta fraction, deflections deg, F N, T N*m, t s, vbat V, temp degC"}),
                              &err)) {
       *status = Fail("simulate-bench", err);

@@ -27,9 +27,14 @@ double GroundEffectParams::Gain(int rotor, double h) const {
   return 1.0;
 }
 
-PlantAero::PlantAero(const PlantParams& p) : aero_(p.aero), model_(p.aero_model) {
-  aero_.mutable_params().lift_gain_upper *= p.surface_gain[0];
-  aero_.mutable_params().lift_gain_lower *= p.surface_gain[1];
+AeroParams BuiltinAeroParams(const PlantParams& p) {
+  AeroParams a = p.aero;
+  a.lift_gain_upper *= p.surface_gain[0];
+  a.lift_gain_lower *= p.surface_gain[1];
+  return a;
+}
+
+PlantAero::PlantAero(const PlantParams& p) : aero_(BuiltinAeroParams(p)), model_(p.aero_model) {
   if (!model_) return;
   if (p.surface_gain[0] != 1.0 || p.surface_gain[1] != 1.0) {
     ok_ = false;
@@ -120,7 +125,7 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
   if (p_.payload.enabled && !attached_ && t >= p_.payload.t_attach) {
     attached_ = true;
     const double m = p_.payload.mass;
-    const Vec3 r = p_.payload.offset_body;
+    const Vec3 r = payload_offset();
     mp_.mass = p_.body.mass + m;
     mp_.inertia = p_.body.inertia + p_.payload.inertia +
                   m * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
@@ -147,12 +152,16 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
     gain_[i] = p_.aero.rotor_gain[i] * batt * mis * ge;
   }
   const double aux[3] = {vbat_, h_[0], h_[1]};
-  aero_.Wrench(u_act_, gain_, aux, &w_);
+  std::array<UnitForces, 2> units;
+  aero_.Wrench(u_act_, gain_, aux, &w_, &units);
   // The wrench is given about the nominal centre of mass; about the true one (offset c) the
   // torque is tau - c x F.
   w_.tail<3>() -= p_.cg_offset.cross(Vec3(w_.head<3>()));
   const double payload_m = attached_ ? p_.payload.mass : 0.0;
-  const Vec3 payload_r = p_.payload.offset_body - p_.cg_offset;
+  const Vec3 payload_r = payload_offset() - p_.cg_offset;
+  // The wake's download on an attached payload: k times the rotors' thrust, body -z, at its point.
+  const double k_down = payload_m > 0 ? p_.payload_mount.download_per_thrust : 0.0;
+  const Vec3 download(0, 0, -k_down * (std::max(units[0].thrust, 0.0) + std::max(units[1].thrust, 0.0)));
   const double g = p_.gravity;
   const DragParams& dr = p_.drag;
   const bool iso = dr.linear.x() == dr.linear.y() && dr.linear.y() == dr.linear.z();
@@ -171,6 +180,10 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
     e.torque_body = -dr.angular.cwiseProduct(s.w);
     if (payload_m > 0)  // gravity of the payload acts at its offset; its m*g is in the total mass
       e.torque_body += payload_r.cross(s.q.conjugate() * Vec3(0, 0, -payload_m * g));
+    if (k_down > 0) {
+      e.force_inertial += s.q * download;
+      e.torque_body += payload_r.cross(download);
+    }
     for (const auto& a : attachments_) {
       const ExternalWrench ea = a->Evaluate(s, t);
       e.force_inertial += ea.force_inertial;

@@ -19,6 +19,7 @@
 //  - a payload that attaches at a given time (mass, body offset, own inertia): total mass in
 //    translation, the payload's gravity torque about the vehicle CoM, inertia by parallel axes
 //    (the coupling terms of the CoM shift are neglected: a few cm for at most 10% of the mass);
+//    the vehicle's mount may move its point and add the rotor wake's download on it;
 //  - attachments (tether, drawer) evaluated at every RK4 stage.
 #include <array>
 #include <memory>
@@ -54,6 +55,20 @@ struct PayloadParams {
   double mass = 0.1;
   Vec3 offset_body = Vec3(0, 0, -0.12);  // below the vehicle, slightly off-centre by scenario
   Mat3 inertia = Mat3::Zero();           // about its own centre
+};
+
+// How the vehicle carries a scenario's payload (plant file "payload_mount"): the scenario says
+// what is attached and when (mass, time, its own guess of the point); the vehicle's hardware
+// says where the magnet sits and what the rotor wake does to the payload. The defaults are the
+// nominal plant: the scenario's point, no wake force.
+struct PayloadMount {
+  bool has_offset = false;
+  Vec3 offset_body = Vec3::Zero();  // body frame from the nominal CoM, m: replaces the scenario's point
+  // Download: a body hung in the slipstream feels F = C_D A_p f q, where by momentum theory
+  // the far wake's dynamic pressure is q = T / A_disk (T the rotors' total thrust) and f is the
+  // share of q the body sees (1 inside the slipstream, less at its edge). So F = k T with
+  // k = C_D A_p f / A_disk, along body -z at the payload's point (a force and a torque).
+  double download_per_thrust = 0.0;
 };
 
 enum class GroundEffectLaw { kNone, kCheesemanBennett, kTable };
@@ -92,7 +107,13 @@ struct PlantParams {
   GroundEffectParams ground_effect;
   std::vector<Surface> surfaces;
   PayloadParams payload;
+  PayloadMount payload_mount;
 };
+
+// The built-in truth's parameters of a plant: p.aero with the surfaces' lift scaled by
+// surface_gain. What the plant flies with builtin aerodynamics, and what a bench of the same
+// vehicle measures (float-ident simulate-bench --plant).
+AeroParams BuiltinAeroParams(const PlantParams& p);
 
 // The aerodynamic wrench of the plant (built-in truth or model file) at actuator positions u
 // with per-rotor thrust gains; what the truth plant and the flight replay both evaluate.
@@ -141,6 +162,9 @@ class TruthPlant {
 
  private:
   void UpdateBattery(double dt);
+  Vec3 payload_offset() const {
+    return p_.payload_mount.has_offset ? p_.payload_mount.offset_body : p_.payload.offset_body;
+  }
   PlantParams p_;
   PlantAero aero_;
   std::vector<std::unique_ptr<Attachment>> attachments_;

@@ -118,7 +118,7 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
   PlantParams& p = out->params;
   r.Keys(doc, {}, {"format", "version", "comment", "provenance", "aero", "mass_kg", "inertia_kgm2", "cg_offset_m",
                    "rotor_gain", "motor_tau_s", "servo_tau_s", "servo_rate_dps", "drag", "ground_effect", "wind_mps",
-                   "battery", "gravity_mps2", "surface_gain"});
+                   "battery", "gravity_mps2", "surface_gain", "payload_mount"});
   if (!r.ok()) return false;
   if (!doc.contains("format") || doc["format"] != kPlantFormat)
     r.Fail({"format"}, std::string("not a plant file (expected \"format\": \"") + kPlantFormat + "\")");
@@ -192,6 +192,16 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
     }
   }
   r.Array(doc, {}, "wind_mps", 3, -50.0, 50.0, &p.wind);
+  if (r.ok() && doc.contains("payload_mount")) {
+    const json& m = doc["payload_mount"];
+    PayloadMount& pm = p.payload_mount;
+    r.Keys(m, {"payload_mount"}, {"offset_m", "download_per_thrust", "comment"});
+    if (r.ok() && m.contains("offset_m")) {
+      r.Array(m, {"payload_mount"}, "offset_m", 3, -0.5, 0.5, &pm.offset_body);
+      pm.has_offset = r.ok();
+    }
+    r.Number(m, {"payload_mount"}, "download_per_thrust", 0.0, 1.0, &pm.download_per_thrust);
+  }
   if (r.ok() && doc.contains("battery")) {
     const json& b = doc["battery"];
     BatteryParams& bp = p.battery;
@@ -292,6 +302,15 @@ std::string PlantFileJson(const PlantFile& f) {
                   {"power_base_w", b.power_base_w}, {"thrust_exponent", b.thrust_exponent},
                   {"sag", p.battery_sag}};
   j["gravity_mps2"] = p.gravity;
+  // Only when it differs from the nominal plant: the files written before the key existed stay
+  // the same.
+  const PayloadMount& pm = p.payload_mount;
+  if (pm.has_offset || pm.download_per_thrust != 0.0) {
+    nlohmann::ordered_json m;
+    if (pm.has_offset) m["offset_m"] = Arr(pm.offset_body.data(), 3);
+    m["download_per_thrust"] = pm.download_per_thrust;
+    j["payload_mount"] = m;
+  }
   return j.dump(2) + "\n";
 }
 

@@ -5,7 +5,9 @@
 //    "motor_tau_s", "servo_tau_s", "servo_rate_dps", "drag": {"linear", "quadratic", "angular"},
 //    "ground_effect": {"law", "h_over_r", "gain", "rotor_radius_m"}, "wind_mps", "battery": {...},
 //    "gravity_mps2", "surface_gain" [upper, lower] (lift of the control surfaces, built-in aero
-//    only), "comment", "provenance"}
+//    only), "payload_mount": {"offset_m" [x, y, z] (where the vehicle carries a scenario's
+//    payload, body frame, m; replaces the scenario's point), "download_per_thrust" (the rotor
+//    wake's download on the payload per newton of rotor thrust)}, "comment", "provenance"}
 // A key left out takes the nominal value (data/plant.json, the PlantParams defaults); an unknown
 // key is refused. Errors name file:line:column of the offending value. "ground_effect.gain" is
 // one array (both rotors) or two ([upper, lower]); a "model" aero file is resolved against the
