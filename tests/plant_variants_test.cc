@@ -9,9 +9,11 @@
 #include <cmath>
 
 #include "ident/identify.h"
+#include "ident/io/bench_log.h"
 #include "sim/bench/bench_simulator.h"
 #include "sim/plant/plant_file.h"
 #include "tests/sim_test_model.h"
+#include "tests/test_util.h"
 
 namespace flt::sim {
 namespace {
@@ -186,6 +188,44 @@ TEST_F(PlantVariants, SuckdownSinksOverTheTable) {
   EXPECT_GT(nominal.metrics.at("steady_ez_mm"), 5.0);
   EXPECT_LT(sinks.metrics.at("steady_ez_mm"), -23.0 / 3);
   EXPECT_GT(sinks.metrics.at("steady_ez_mm"), -23.0 * 3);
+}
+
+// float-ident simulate-bench --plant: the bench of the variant's vehicle. surface_gain scales the
+// surfaces' lift only, so the vertical rig (Fz) is the nominal one to the bit (same seed, same
+// noise), and the lateral rig's force grows (upper x1.8, lower x1: between x1.2 and x1.8 overall).
+TEST(SimulateBenchPlant, MeasuresTheVariantsVehicle) {
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-ident")) GTEST_SKIP() << "float-ident is not built";
+  test::TempDir dir;
+  const std::string small = " --vertical 30 --lateral 4 -o ";
+  auto r = test::RunTool("float-ident", "simulate-bench" + small + dir.file("nominal.csv"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  r = test::RunTool("float-ident", "simulate-bench --plant " + kDir + "/data/plant-pitch-inflow.json" + small + dir.file("inflow.csv"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  CsvTable a, b;
+  std::string err;
+  ASSERT_TRUE(ReadBenchLog(dir.file("nominal.csv"), &a, &err)) << err;
+  ASSERT_TRUE(ReadBenchLog(dir.file("inflow.csv"), &b, &err)) << err;
+  ASSERT_EQ(a.rows(), b.rows());
+  double fx_a = 0, fx_b = 0;
+  for (size_t i = 0; i < a.rows(); ++i) {
+    const double za = a.col("Fz")[i], zb = b.col("Fz")[i];
+    if (!std::isnan(za)) {
+      EXPECT_EQ(za, zb) << "row " << i;
+    }
+    if (!std::isnan(a.col("Fx")[i])) {
+      fx_a += std::abs(a.col("Fx")[i]);
+      fx_b += std::abs(b.col("Fx")[i]);
+    }
+  }
+  EXPECT_GT(fx_b, 1.2 * fx_a);
+  EXPECT_LT(fx_b, 1.8 * fx_a);
+  // A plant whose aerodynamics are a model file has no bench to simulate.
+  test::WriteFile(dir.file("m.json"), test::ReadFile(kDir + "/data/model.json"));
+  test::WriteFile(dir.file("p.json"), R"({"format": "float-plant", "version": 1, "aero": {"source": "model", "file": "m.json"}})");
+  r = test::RunTool("float-ident", "simulate-bench --plant " + dir.file("p.json") + small + dir.file("x.csv"));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("built-in truth only"), std::string::npos) << r.out;
+  EXPECT_FALSE(test::FileExists(dir.file("x.csv")));
 }
 
 }  // namespace
