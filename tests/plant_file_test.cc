@@ -48,6 +48,9 @@ TEST(PlantFile, WritesAndReadsBackEveryKey) {
   p.ground_effect.h_over_r = {0.5, 1, 2, 4};
   p.ground_effect.gain = {std::vector<double>{1.2, 1.1, 1.02, 1}, std::vector<double>{0.9, 0.95, 1, 1}};
   p.battery_sag = false;
+  p.payload_mount.has_offset = true;
+  p.payload_mount.offset_body = Vec3(0.12, 0, -0.15);
+  p.payload_mount.download_per_thrust = 0.04;
   f.comment = "test";
   f.aero_file = "model.json";
   const std::string text = PlantFileJson(f);
@@ -57,6 +60,7 @@ TEST(PlantFile, WritesAndReadsBackEveryKey) {
   EXPECT_EQ(PlantFileJson(g), text);
   EXPECT_EQ(g.params.ground_effect.gain[1][0], 0.9);
   EXPECT_EQ(g.aero_file, "model.json");
+  EXPECT_EQ(g.params.payload_mount.offset_body, Vec3(0.12, 0, -0.15));
 }
 
 TEST(PlantFile, ErrorsNameLineAndColumnAndRefuseUnknownKeys) {
