@@ -39,6 +39,12 @@ std::vector<Kind> Kinds() {
        -0.05},
       {"theta servos 3x slower (60 ms)", "pitch-transition", "servo_tau_s[", "Fx",
        [](sim::PlantParams* p) { p->servo_tau_s[0] = p->servo_tau_s[1] = 0.06; }, 0.04},
+      // Nominal 35 ms puts the motor pole at 29 rad/s; at 100 ms (2.9x, a heavier propeller or
+      // an ESC's filtering) it is at 10 rad/s, near the attitude and yaw loops: the phase lag at
+      // the altitude loop's 4 rad/s grows from 8 to 22 deg, and in the vertical steps the
+      // attitude error grows from 0.05 to 2.4 deg RMS. Only fast thrust changes show it.
+      {"both motors 2.9x slower (100 ms)", "vertical-steps", "motor_tau_s[", "Fz",
+       [](sim::PlantParams* p) { p->motor_tau_s[0] = p->motor_tau_s[1] = 0.1; }, 0.065},
   };
 }
 
@@ -137,7 +143,7 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
 TEST(DiagnoseFlight, CleanFlightsShowNothing) {
   const int seeds = Seeds();
   int false_findings = 0, flights = 0;
-  for (const char* sc : {"8-shape", "table-overflight", "pitch-transition"})
+  for (const char* sc : {"8-shape", "table-overflight", "pitch-transition", "vertical-steps"})
     for (int s = 1; s <= seeds; ++s) {
       const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(sc, nullptr, s)));
       ++flights;

@@ -52,6 +52,7 @@ int Table(const TableArgs& a) {
   for (const auto& name : names) {
     sim::Scenario sc;
     if (!sim::MakeScenario(name, su.scenario, &sc, &error)) return Fail(cmd, error);
+    if (a.scenarios.empty() && sc.paper.empty()) continue;  // not one of the paper's experiments
     std::printf("\n%s: %s\n", sc.name.c_str(), sc.summary.c_str());
     std::printf("  %-9s %-8s %-8s", "controller", "status", "(paper)");
     for (const auto& m : sc.table_metrics) std::printf(" %22s", m.c_str());

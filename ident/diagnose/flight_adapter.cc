@@ -1,5 +1,6 @@
 #include "ident/diagnose/flight_adapter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -30,6 +31,7 @@ struct Param {
   Eigen::MatrixXd S;
   Eigen::VectorXd x;  // the named variable (evidence, cause key)
   std::function<void(sim::PlantParams*, double)> apply;
+  bool nonlinear = false;  // S is a secant: the size is refined on the replay (RefineNonlinear)
 };
 
 // GE table nodes (h/R) an extension writes.
@@ -227,29 +229,52 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       ps.push_back(c);
     }
   }
-  // Actuator lag: secant sensitivity of the replay to each time constant.
-  for (int a = 0; a < 6; ++a) {
+  // Actuator lag, per actuator (and both motors together: two motors of one type, one ESC
+  // setting): each motor's thrust follows its commanded thrust through a first-order lag
+  // (each servo its commanded deflection). The effect is not linear in the time constant: the
+  // sensitivity is the secant of the replay from tau to 2 tau (lags err slow far more often
+  // than fast, and a lag that matters is of the order of the nominal), and the size is then
+  // refined on the replay itself (RefineNonlinear). Where a rotor's sensitivity shows: its
+  // thrust rate on Fz (climb and descent steps), its reaction torque rate on Tz.
+  struct Lag {
+    std::string id, what;
+    std::vector<int> acts;
+  };
+  std::vector<Lag> lags;
+  for (int a = 0; a < 6; ++a)
+    lags.push_back({std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]",
+                    std::string(a < 2 ? "the motor of " : "the servo of ") + kAct[a], {a}});
+  lags.push_back({"motor_tau_s[both]", "both motors (eta1 and eta2)", {0, 1}});
+  for (const Lag& lg : lags) {
+    auto tau_of = [](sim::PlantParams* q, int a) { return a < 2 ? &q->motor_tau_s[a] : &q->servo_tau_s[a - 2]; };
+    const std::vector<int> acts = lg.acts;
+    auto apply = [acts, tau_of](sim::PlantParams* pp, double c) {
+      for (int a : acts) *tau_of(pp, a) = std::max(1e-3, *tau_of(pp, a) + c);
+    };
     sim::PlantParams q = p;
-    double* tau = a < 2 ? &q.motor_tau_s[a] : &q.servo_tau_s[a - 2];
-    const double d = 0.5 * *tau;
-    *tau += d;
+    const double d = *tau_of(&q, acts[0]);
+    apply(&q, d);
     FlightReplay r2;
     if (!ReplayFlight(log, q, &r2, error)) return {};
+    const bool motor = acts[0] < 2;
     Param l;
-    l.id = std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]";
-    l.cause = std::string("the ") + (a < 2 ? "motor of " : "servo of ") + kAct[a] + " responds with another lag than the plant's";
-    l.law = std::string("first-order lag, tau_") + kAct[a] + " + c";
+    l.id = lg.id;
+    l.cause = lg.what + (acts.size() > 1 ? " respond" : " responds") + " with another lag than the plant's";
+    l.law = motor ? std::string("T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (") +
+                        (acts.size() > 1 ? "eta1 and eta2" : kAct[acts[0]]) + ")"
+                  : std::string("d(s) = d_cmd(s) / (1 + (tau + c) s), first-order lag of the commanded deflection (") +
+                        kAct[acts[0]] + ")";
     l.unit = "s";
-    l.keys = {a < 2 ? "motor_tau_s" : "servo_tau_s"};
+    l.keys = {motor ? "motor_tau_s" : "servo_tau_s"};
     l.plausible = 0.3;
-    l.var = std::string("rate_u_") + kAct[a];
-    l.var_unit = a < 2 ? "1/s" : "deg/s";
+    l.var = acts.size() > 1 ? std::string("rate_u_eta_mean") : std::string("rate_u_") + kAct[acts[0]];
+    l.var_unit = motor ? "1/s" : "deg/s";
     l.S = (r2.predicted - r.predicted) / d;
-    l.x = r.act_rate.col(a);
-    l.apply = [a](sim::PlantParams* pp, double c) {
-      double* t = a < 2 ? &pp->motor_tau_s[a] : &pp->servo_tau_s[a - 2];
-      *t = std::max(1e-3, *t + c);
-    };
+    l.x = r.act_rate.col(acts[0]);
+    for (size_t i = 1; i < acts.size(); ++i) l.x += r.act_rate.col(acts[i]);
+    l.x /= static_cast<double>(acts.size());
+    l.apply = apply;
+    l.nonlinear = true;
     ps.push_back(l);
   }
   // Conditions without a plant key: the residual drifts with time or follows the battery.
@@ -345,6 +370,65 @@ Eigen::VectorXd Smooth(const Eigen::VectorXd& v, int w) {
     o[k] = v.segment(a, b - a).mean();
   }
   return o;
+}
+
+// Gauss-Newton on the replay for the findings of one axis whose parameters act nonlinearly
+// (actuator lags): the engine's secant column named the cause; its size is where the replay
+// with the changed plant explains the residual best, jointly with the axis's other findings
+// (linear: re-fitted each step). On return beta holds the lags' sizes, X the columns at the
+// solution (the last linearisation) and z the residual with the lags applied.
+bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const FlightReplay& r, const std::vector<Param>& ps,
+                     const std::vector<int>& fparam, const std::vector<int>& train, int ax, const Eigen::VectorXd& y,
+                     Eigen::MatrixXd* X, Eigen::VectorXd* beta, Eigen::VectorXd* z_out, std::string* error) {
+  std::vector<int> nl;
+  for (size_t f = 0; f < fparam.size(); ++f)
+    if (ps[fparam[f]].nonlinear) nl.push_back(static_cast<int>(f));
+  const int nt = static_cast<int>(train.size());
+  *z_out = y;
+  if (nl.empty()) return true;
+  Eigen::VectorXd c = *beta;
+  auto predicted_axis = [&](const Eigen::VectorXd& cv, Eigen::VectorXd* out) {
+    sim::PlantParams q = plant;
+    for (int f : nl) ps[fparam[f]].apply(&q, cv[f]);
+    FlightReplay rr;
+    if (!ReplayFlight(log, q, &rr, error)) return false;
+    out->resize(nt);
+    for (int i = 0; i < nt; ++i) (*out)[i] = rr.predicted(train[i], ax) - r.predicted(train[i], ax);
+    return true;
+  };
+  for (int it = 0; it < 6; ++it) {
+    Eigen::VectorXd g0;
+    if (!predicted_axis(c, &g0)) return false;
+    for (int f : nl) {
+      Eigen::VectorXd c2 = c, g1;
+      const double h = 0.02 + 0.1 * std::abs(c[f]);  // s: a tenth of the change, at least 20 ms
+      c2[f] += h;
+      if (!predicted_axis(c2, &g1)) return false;
+      X->col(f) = (g1 - g0) / h;
+    }
+    const Eigen::VectorXd z = y - g0;
+    const Eigen::VectorXd b = SolveLeastSquares(*X, z);
+    double step = 0;
+    for (size_t f = 0; f < fparam.size(); ++f) {
+      const bool is_nl = std::find(nl.begin(), nl.end(), static_cast<int>(f)) != nl.end();
+      if (is_nl) {
+        const double lim = ps[fparam[f]].plausible;
+        const double nc = std::clamp(c[static_cast<int>(f)] + b[static_cast<int>(f)], -lim, lim);
+        step = std::max(step, std::abs(nc - c[static_cast<int>(f)]));
+        c[static_cast<int>(f)] = nc;
+      } else {
+        c[static_cast<int>(f)] = b[static_cast<int>(f)];
+      }
+    }
+    if (step < 1e-4) break;
+  }
+  // At the solution: the residual with the lags applied (the caller re-fits the linear sizes and
+  // the standard errors against X; the lags' coefficients there are the last Gauss-Newton step).
+  Eigen::VectorXd g;
+  if (!predicted_axis(c, &g)) return false;
+  *z_out = y - g;
+  for (int f : nl) (*beta)[f] = c[f];
+  return true;
 }
 
 }  // namespace
@@ -447,8 +531,11 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
       X.col(static_cast<int>(f)) = pb.x.col(hyp_col[q]);
       fparam.push_back(hyp_param[q]);
     }
-    const Eigen::VectorXd beta = SolveLeastSquares(X, pb.y);
-    const Eigen::VectorXd e = pb.y - X * beta;
+    Eigen::VectorXd beta = SolveLeastSquares(X, pb.y), z;
+    if (!RefineNonlinear(log, plant, r, ps, fparam, train, ax, pb.y, &X, &beta, &z, error)) return false;
+    const Eigen::VectorXd b = SolveLeastSquares(X, z);
+    for (size_t f = 0; f < fparam.size(); ++f) beta[static_cast<int>(f)] = ps[fparam[f]].nonlinear ? beta[static_cast<int>(f)] + b[static_cast<int>(f)] : b[static_cast<int>(f)];
+    const Eigen::VectorXd e = z - X * b;
     double rho = 0;
     for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
     rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
@@ -485,10 +572,46 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     }
   }
   // The extended plant: each parameter once (the estimate with the smallest standard error).
+  // Each estimate must make the replay better over all six axes on the fitted blocks (an
+  // estimate from one axis that makes another worse is not the cause there: two motors' lags
+  // seen as one on Fz show on Tz): applied in order of precision, kept when the sum over the
+  // axes of RSS / nominal RSS falls.
   d.extended = plant;
-  for (const auto& [group, e] : estimate)
-    for (const Param& P : ps)
-      if (P.id == e.id) P.apply(&d.extended, e.value);
+  {
+    std::vector<Estimate> order;
+    for (const auto& [group, e] : estimate) order.push_back(e);
+    std::sort(order.begin(), order.end(), [](const Estimate& a, const Estimate& b) { return a.rel < b.rel; });
+    double rss0[6];
+    auto cost = [&](const FlightReplay& rr) {
+      double c = 0;
+      for (int a = 0; a < 6; ++a) {
+        double s2 = 0;
+        for (int k : train) s2 += rr.residual(k, a) * rr.residual(k, a);
+        c += s2 / rss0[a];
+      }
+      return c;
+    };
+    for (int a = 0; a < 6; ++a) {
+      rss0[a] = 1e-300;
+      for (int k : train) rss0[a] += r.residual(k, a) * r.residual(k, a);
+    }
+    double c_now = 6.0;
+    for (const Estimate& e : order)
+      for (const Param& P : ps) {
+        if (P.id != e.id) continue;
+        sim::PlantParams q = d.extended;
+        P.apply(&q, e.value);
+        FlightReplay rr;
+        if (!ReplayFlight(log, q, &rr, error)) return false;
+        const double c = cost(rr);
+        if (c < c_now) {
+          d.extended = q;
+          c_now = c;
+        } else {
+          d.notes.push_back(P.id + " = " + Fmt(e.value) + " " + P.unit + " is not written to the extended plant: with it the replay is worse over the six axes (sum of RSS / nominal RSS " + Fmt(c_now) + " -> " + Fmt(c) + ")");
+        }
+      }
+  }
   if (!ReplayFlight(log, d.extended, &d.after, error)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
   HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);

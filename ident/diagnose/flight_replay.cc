@@ -70,13 +70,17 @@ class ActuatorAero {
  public:
   ActuatorAero(const sim::PlantParams& p, const Vec6& u0) : p_(p), aero_(p), u_(u0) {}
   // Advances the actuators by dt towards u_cmd; returns the aero wrench about the (offset) CoM.
-  Vec6 Step(const Vec6& u_cmd, double dt, const std::array<double, 2>& gain, const double aux[3]) {
+  // Advances the actuators only.
+  void Advance(const Vec6& u_cmd, double dt) {
     const double max_step = p_.servo_rate_dps * dt;
     for (int i = 0; i < 2; ++i) u_[i] += (1.0 - std::exp(-dt / p_.motor_tau_s[i])) * (u_cmd[i] - u_[i]);
     for (int i = 2; i < 6; ++i) {
       const double target = u_[i] + (1.0 - std::exp(-dt / p_.servo_tau_s[i - 2])) * (u_cmd[i] - u_[i]);
       u_[i] += std::clamp(target - u_[i], -max_step, max_step);
     }
+  }
+  Vec6 Step(const Vec6& u_cmd, double dt, const std::array<double, 2>& gain, const double aux[3]) {
+    Advance(u_cmd, dt);
     Vec6 w;
     aero_.Wrench(u_, gain, aux, &w);
     w.tail<3>() -= p_.cg_offset.cross(Vec3(w.head<3>()));
@@ -223,9 +227,20 @@ double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon,
     sim::PlantParams q = p;
     q.surfaces.clear();
     sim::BodyState s = StateAt(c, k0);
+    // The actuators' state at k0: the plant's actuator dynamics run over the commands of the
+    // preceding 0.5 s (ten motor time constants), not the last command (a slow motor is far
+    // behind its command in a climb).
+    const int k_warm = std::max(0, k0 - 50);
     Vec6 u_prev;
-    for (int i = 0; i < 6; ++i) u_prev[i] = (*c.u[i])[k0 - 1];
+    for (int i = 0; i < 6; ++i) u_prev[i] = (*c.u[i])[k_warm];
     ActuatorAero act(q, u_prev);
+    for (int k = k_warm; k < k0; ++k) {
+      Vec6 u;
+      for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+      const double dt = (*c.t)[k + 1] - (*c.t)[k];
+      const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
+      for (int j = 0; j < sub; ++j) act.Advance(u, dt / sub);
+    }
     for (int k = k0; k < k0 + horizon; ++k) {
       const double dt = (*c.t)[k + 1] - (*c.t)[k];
       Vec6 u;

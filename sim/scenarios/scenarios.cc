@@ -411,11 +411,49 @@ void DrawerScenario(const ScenarioOptions& opt, Scenario* s) {
             "0.6 kg slide with viscous and Coulomb friction (not reported in the paper).";
 }
 
+// ---- vertical-steps (not in the paper): hover at 1 m, then altitude steps of +-0.3 m, each a
+// quintic over 1 s (peak acceleration 1.7 m/s^2, peak jerk 18 m/s^3: the thrust changes by
+// about 6 N in 0.5 s, within the throttle range the bench model saw), held 1 s. Where the
+// motors' lag shows (the thrust rate reaches 33 N/s, so 65 ms more lag is a 2 N error); also a
+// flight in which the thrust and the acceleration change together, unlike a hover.
+void VerticalSteps(const ScenarioOptions& opt, Scenario* s) {
+  s->name = "vertical-steps";
+  s->summary = "altitude steps of +-0.3 m in 1 s from a 1 m hover: fast thrust changes (not in the paper)";
+  const double settle = 2.0, h = 0.3, T = 1.0, hold = 1.0;
+  const int cycles = opt.short_run ? 2 : 4;
+  const double period = 2 * (T + hold);
+  s->duration_s = settle + cycles * period;
+  s->eval_start_s = settle;
+  s->eval_end_s = s->duration_s;
+  s->reference = [=](double t, ControlReference* r) {
+    double z = 1.0, vz = 0, az = 0;
+    if (t > settle) {
+      const double tc = std::fmod(t - settle, period);
+      const bool up = tc < T + hold;
+      const double ts = up ? tc : tc - (T + hold);
+      double ds = 0, dds = 0;
+      const double sm = SmoothStep(std::min(ts / T, 1.0), &ds, &dds);
+      const double sign = up ? 1.0 : -1.0;
+      z = up ? 1.0 + h * sm : 1.0 + h - h * sm;
+      vz = sign * h * ds / T;
+      az = sign * h * dds / (T * T);
+    }
+    r->p = Vec3(0, 0, z);
+    r->v = Vec3(0, 0, vz);
+    r->a = Vec3(0, 0, az);
+    r->R.setIdentity();
+  };
+  s->fail_pos_m = 0.5;
+  s->failure_criterion = "position error > 0.5 m or tilt > 35 deg";
+  s->table_metrics = {"z_rmse_mm", "max_abs_ez_mm", "pos_rmse_mm"};
+  s->note = "not one of the paper's experiments: a manoeuvre for diagnose-flight (motor lag, mass)";
+}
+
 }  // namespace
 
 std::vector<std::string> ScenarioNames() {
   return {"8-shape", "pitch-transition", "table-overflight", "payload-100g",
-          "payload-200g", "long-hover", "tether", "drawer"};
+          "payload-200g", "long-hover", "tether", "drawer", "vertical-steps"};
 }
 
 bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario* out,
@@ -429,6 +467,7 @@ bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario*
   else if (name == "long-hover") LongHover(opt, &s);
   else if (name == "tether") TetherScenario(opt, &s);
   else if (name == "drawer") DrawerScenario(opt, &s);
+  else if (name == "vertical-steps") VerticalSteps(opt, &s);
   else {
     std::string list;
     for (const auto& n : ScenarioNames()) list += (list.empty() ? "" : ", ") + n;
