@@ -45,6 +45,8 @@ std::vector<Kind> Kinds() {
       // attitude error grows from 0.05 to 2.4 deg RMS. Only fast thrust changes show it.
       {"both motors 2.9x slower (100 ms)", "vertical-steps", "motor_tau_s[", "Fz",
        [](sim::PlantParams* p) { p->motor_tau_s[0] = p->motor_tau_s[1] = 0.1; }, 0.065},
+      {"upper motor 2.9x slower (100 ms)", "vertical-steps", "motor_tau_s[0]", "Fz",
+       [](sim::PlantParams* p) { p->motor_tau_s[0] = 0.1; }, 0.065},
   };
 }
 
@@ -143,7 +145,7 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
 TEST(DiagnoseFlight, CleanFlightsShowNothing) {
   const int seeds = Seeds();
   int false_findings = 0, flights = 0;
-  for (const char* sc : {"8-shape", "table-overflight", "pitch-transition", "vertical-steps"})
+  for (const char* sc : {"8-shape", "table-overflight", "pitch-transition", "vertical-steps", "ground-steps"})
     for (int s = 1; s <= seeds; ++s) {
       const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(sc, nullptr, s)));
       ++flights;
@@ -151,6 +153,51 @@ TEST(DiagnoseFlight, CleanFlightsShowNothing) {
       EXPECT_TRUE(d.findings.empty()) << sc << ", seed " << s << ": " << FormatFlightDiagnosis(d);
     }
   std::printf("[rates] clean flights with a finding: %d/%d\n", false_findings, flights);
+}
+
+// Where two causes cannot be told apart in one flight: the lower rotor 5% weak, hovering at one
+// height 1.6 radii over the floor, scales that rotor's thrust exactly as a ground-effect law
+// would (both a constant factor at one height): the finding must be marked ambiguous, name the
+// other cause and the manoeuvre that separates them (a change of height). The same flight with
+// the steps to 4.1 radii names the rotor gain alone. The mass and the upper rotor, ambiguous on
+// Fz alone, are ruled out by Tz in both.
+TEST(DiagnoseFlight, AmbiguousCausesNameTheManoeuvreThatSeparatesThem) {
+  const auto weak_lower = [](sim::PlantParams* p) { p->aero.rotor_gain[1] = 0.95; };
+  const CsvTable whole = WithoutTruthColumns(Fly("ground-steps", weak_lower, 1));
+  CsvTable hover = whole;  // the hover before the first step (4 s)
+  size_t rows = 0;
+  while (rows < hover.rows() && hover.col("t")[rows] < 4.0) ++rows;
+  for (auto& c : hover.cols) c.resize(rows);
+  hover.line_of_row.resize(rows);
+  auto on_fz = [](const FlightDiagnosis& d) -> const FlightFinding* {
+    for (const auto& f : d.findings)
+      if (f.axis == "Fz") return &f;
+    return nullptr;
+  };
+  const FlightDiagnosis dh = Diagnose(hover);
+  const FlightFinding* h = on_fz(dh);
+  ASSERT_TRUE(h) << FormatFlightDiagnosis(dh);
+  const bool gain_or_ge = h->param == "rotor_gain:lower" || h->param.rfind("ground_effect:lower", 0) == 0;
+  EXPECT_TRUE(gain_or_ge) << FormatFlightDiagnosis(dh);
+  EXPECT_TRUE(h->engine.ambiguous) << FormatFlightDiagnosis(dh);
+  bool names_other = false;
+  for (const auto& al : h->engine.alternatives)
+    names_other |= h->param == "rotor_gain:lower" ? al.id.rfind("ground_effect:lower", 0) == 0 : al.id == "rotor_gain:lower";
+  EXPECT_TRUE(names_other) << FormatFlightDiagnosis(dh);
+  for (const auto& al : h->engine.alternatives) EXPECT_NE(al.id, "mass_kg") << "Tz rules the mass out";
+  EXPECT_NE(h->experiment.find("height"), std::string::npos) << h->experiment;
+  EXPECT_NE(h->experiment.find("ground-steps"), std::string::npos) << h->experiment;
+  const nlohmann::json j = FlightFindingsJson(dh);
+  EXPECT_TRUE(j["findings"][0]["ambiguous"].get<bool>());
+  EXPECT_TRUE(j["findings"][0].contains("experiment"));
+
+  const FlightDiagnosis dw = Diagnose(whole);
+  const FlightFinding* w = on_fz(dw);
+  ASSERT_TRUE(w) << FormatFlightDiagnosis(dw);
+  EXPECT_EQ(w->param, "rotor_gain:lower") << FormatFlightDiagnosis(dw);
+  EXPECT_FALSE(w->engine.ambiguous) << FormatFlightDiagnosis(dw);
+  EXPECT_LE(std::abs(w->value + 0.05), std::max(3 * w->se, 0.005)) << w->value << " +- " << w->se;
+  EXPECT_LT(dw.heldout_rmse_after[2], 0.5 * dw.heldout_rmse_before[2]);
 }
 
 TEST(DiagnoseFlight, TruthOnlyColumnsDoNotChangeTheFindings) {

@@ -57,7 +57,8 @@ void AddRun(CLI::App& app, int* status) {
       "  float-sim run 8-shape --controller proposed --json out.json --log flight.csv\n"
       "Scenarios: 8-shape, pitch-transition, table-overflight, payload-100g, payload-200g,\n"
       "long-hover, tether, drawer (the paper's), vertical-steps (altitude steps of +-0.3 m in\n"
-      "1 s: fast thrust changes, for diagnose-flight). The JSON holds status and the paper's metrics (mm, deg, s)\n"
+      "1 s: fast thrust changes), ground-steps (the same steps from a 0.3 m hover: ground effect\n"
+      "against height; both for diagnose-flight). The JSON holds status and the paper's metrics (mm, deg, s)\n"
       "next to the paper's own numbers; the log is one CSV row per 10 ms control step.");
   c->add_option("scenario", a->scenario, "scenario name")->required();
   c->add_option("--controller,-c", a->controller, "lca | l1-lca | nlca | proposed")

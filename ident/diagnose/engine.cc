@@ -552,12 +552,17 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       const double rss_o = std::max(Po.Residual(p.y).squaredNorm(), 1e-300);
       if (Po.rank() <= Pin.rank()) continue;
       const double dll = 0.5 * n * std::log(rss_o / rss_h);
-      if (dll >= opt.ambiguity_log_ratio) continue;
+      // Below the smallest effect that matters (min_effect_abs), two fits that differ by less
+      // are not told apart by this log, however small the noise: the likelihood would separate
+      // them by a difference no one could act on.
+      const double fit_diff = (Ph.Residual(p.y) - Po.Residual(p.y)).norm() / std::sqrt(static_cast<double>(n));
+      const bool below_resolution = opt.min_effect_abs > 0 && fit_diff < opt.min_effect_abs;
+      if (dll >= opt.ambiguity_log_ratio && !below_resolution) continue;
       // A distinct second effect would still add after the chosen one: then it is not an alternative.
       const Projector Pboth(HCat(h.needs_control || o.needs_control ? Dctrl : Dtest, hcol[best.h]));
       const Eigen::VectorXd ry2 = Pboth.Residual(p.y);
       const Score again = Test(Pboth, ry2, ry2.squaredNorm(), hcol[s.h], n);
-      if (again.identifiable && again.p < thr) continue;
+      if (again.identifiable && again.p < thr && !below_resolution) continue;
       Alternative alt;
       alt.id = o.id;
       alt.cause = o.cause;

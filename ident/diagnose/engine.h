@@ -18,8 +18,9 @@
 //                               each predicted from the others) decreases by min_heldout_gain
 // After each acceptance every earlier finding is re-tested given the others and dropped if
 // no longer significant. Ambiguity: a hypothesis in other channels whose fit is about as
-// good (log-likelihood within ambiguity_log_ratio) is reported with the finding, the finding
-// is marked ambiguous, and the experiment that would separate them is stated.
+// good (log-likelihood within ambiguity_log_ratio, or, with min_effect_abs set, fitted values
+// that differ by less than min_effect_abs RMS) is reported with the finding, the finding is
+// marked ambiguous, and the experiment that would separate them is stated.
 #include <string>
 #include <vector>
 

@@ -337,13 +337,20 @@ std::string Manoeuvre(const std::string& a, const std::string& b) {
     return "both rotors reach the surface together in this flight; fly over the obstacle at two or more heights (and "
            "with only the lower rotor over its edge) so that the rotors' heights over the surface change separately";
   if (has("ground_effect") && has("rotor_gain"))
-    return "fly the same manoeuvre away from any surface (the gain stays) and over it (the ground effect appears)";
+    return "at one height over a surface a rotor's thrust gain and its ground effect scale its thrust alike: change the "
+           "height, e.g. steps between 1.5 and 4 rotor radii over the floor (float-sim scenario ground-steps) or the same "
+           "manoeuvre away from any surface and over it (the gain stays, the ground effect changes with h/R)";
   if (has("mass_kg") && has("rotor_gain"))
-    return "a hover cannot tell mass from thrust: fly vertical steps (climb and descent accelerations of 1 m/s^2 or more)";
+    return "the force the vehicle needs scales with its mass as its thrust with a rotor's gain, in every manoeuvre; one "
+           "rotor's gain also changes the yaw torque (Tz): fly long enough for Tz to show it (yaw steps); for a gain of "
+           "both rotors against the mass, weigh the vehicle";
   if (has("drag") && has("condition:t"))
     return "fly the same path at two speeds, in both directions, early and late in the flight";
   if (has("cg_offset") && has("drag"))
     return "hover still (no airspeed) and then fly at constant speed along the axis";
+  if (has("motor_tau_s") && a.find("motor_tau_s") != std::string::npos && b.find("motor_tau_s") != std::string::npos)
+    return "climb and descent steps change both rotors' thrust together: a yaw step changes them apart (Tz), which tells "
+           "one motor's lag from the other's";
   if (has("tau"))
     return "command steps of the actuator in question at hover (a lag shows in the response to fast commands only)";
   return "fly a manoeuvre in which " + a + " and " + b + " change independently";
@@ -431,6 +438,113 @@ bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const F
   return true;
 }
 
+// A cause is one plant parameter and acts on all six axes at once; the engine weighs the
+// alternatives of a finding on its own axis. Across the axes: each candidate (the finding's
+// parameter and its alternatives) gets one size, fitted to every axis (weights: the smallest
+// effect worth a finding per axis), and a candidate is ruled out when on some axis it leaves an
+// error worth a finding that another candidate does not leave (and never the reverse). A mass
+// error has no torque, one rotor's gain has a yaw torque: Tz tells them apart even where Fz
+// cannot. What survives stays ambiguous, with the manoeuvre that would separate it.
+void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& train, const std::map<std::string, Eigen::VectorXd> contrib[6],
+                       const Eigen::VectorXd resid_after[6], const FlightDiagnoseOptions& opt, FlightDiagnosis* d) {
+  const int nt = static_cast<int>(train.size());
+  auto find = [&](const std::string& id) -> const Param* {
+    for (const Param& P : ps)
+      if (P.id == id) return &P;
+    return nullptr;
+  };
+  const char* axes[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+  for (FlightFinding& ff : d->findings) {
+    if (!ff.engine.ambiguous) continue;
+    std::vector<const Param*> cand = {find(ff.param)};
+    for (const auto& al : ff.engine.alternatives) cand.push_back(find(al.id));
+    if (std::find(cand.begin(), cand.end(), nullptr) != cand.end()) continue;
+    std::set<std::string> ids;
+    for (const Param* P : cand) ids.insert(P->id);
+    double w[6];
+    Eigen::VectorXd y[6];
+    for (int a = 0; a < 6; ++a) {
+      w[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
+      y[a] = resid_after[a];
+      for (const auto& [id, v] : contrib[a])
+        if (ids.count(id)) y[a] += v;
+    }
+    const int m = static_cast<int>(cand.size());
+    std::vector<std::array<double, 6>> misfit(m);
+    std::vector<double> size(m);
+    for (int c = 0; c < m; ++c) {
+      double num = 0, den = 0;
+      Eigen::VectorXd S[6];
+      for (int a = 0; a < 6; ++a) {
+        S[a].resize(nt);
+        for (int i = 0; i < nt; ++i) S[a][i] = cand[c]->S(train[i], a);
+        num += S[a].dot(y[a]) / (w[a] * w[a]);
+        den += S[a].squaredNorm() / (w[a] * w[a]);
+      }
+      size[c] = den > 0 ? num / den : 0.0;
+      for (int a = 0; a < 6; ++a) misfit[c][a] = std::sqrt((y[a] - size[c] * S[a]).squaredNorm() / std::max(nt, 1));
+    }
+    std::vector<bool> out(m, false);
+    std::vector<std::string> why(m);
+    for (int c = 0; c < m; ++c)
+      for (int o = 0; o < m && !out[c]; ++o) {
+        if (o == c) continue;
+        bool worse = false, better = false;
+        int at = -1;
+        for (int a = 0; a < 6; ++a) {
+          if (misfit[c][a] - misfit[o][a] >= w[a]) worse = true, at = a;
+          if (misfit[o][a] - misfit[c][a] >= w[a]) better = true;
+        }
+        if (worse && !better) {
+          out[c] = true;
+          why[c] = cand[c]->id + " leaves " + Fmt(misfit[c][at]) + (at < 3 ? " N" : " N*m") + " RMS on " + axes[at] +
+                   " where " + cand[o]->id + " leaves " + Fmt(misfit[o][at]);
+        }
+      }
+    int survivors = 0, first = -1;
+    for (int c = 0; c < m; ++c)
+      if (!out[c]) survivors += 1, first = first < 0 ? c : first;
+    if (survivors == 0 || survivors == m) continue;
+    std::string note = ff.axis + ": " + ff.param + " is ambiguous on " + ff.axis + " alone; across the axes:";
+    for (int c = 0; c < m; ++c)
+      if (out[c]) note += " " + why[c] + ";";
+    if (out[0]) {  // the engine's choice is ruled out: the finding is the survivor
+      const Param& P = *cand[first];
+      ff.param = P.id;
+      ff.plant_keys = P.keys;
+      ff.cause = P.cause;
+      ff.law = P.law;
+      ff.unit = P.unit;
+      // Its size on this axis, with the other findings' parts removed; the standard error scaled
+      // from the engine's by the ratio of the columns' norms (same residual, same rows).
+      const int a = static_cast<int>(std::find_if(std::begin(axes), std::end(axes), [&](const char* s) { return ff.axis == s; }) - std::begin(axes));
+      Eigen::VectorXd S(nt);
+      for (int i = 0; i < nt; ++i) S[i] = P.S(train[i], a);
+      const double sn = S.squaredNorm();
+      const double v = sn > 0 ? S.dot(y[a]) / sn : 0.0;
+      const Eigen::VectorXd e = y[a] - v * S;
+      double rho = 0;
+      for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
+      rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
+      ff.se = sn > 0 ? std::sqrt(e.squaredNorm() / std::max(nt - 1, 1) * (1 + rho) / (1 - rho) / sn) : 0.0;
+      ff.value = v;
+      note += " the finding is " + P.id;
+    }
+    d->notes.push_back(note);
+    std::vector<Alternative> keep;
+    for (int c = 1; c < m; ++c)
+      if (!out[c]) keep.push_back(ff.engine.alternatives[c - 1]);
+    if (out[0]) {  // the former choice is no alternative; the survivors other than the new choice are
+      keep.clear();
+      for (int c = 1; c < m; ++c)
+        if (!out[c] && c != first) keep.push_back(ff.engine.alternatives[c - 1]);
+    }
+    ff.engine.alternatives = keep;
+    ff.engine.ambiguous = !keep.empty();
+    ff.experiment = keep.empty() ? std::string() : Manoeuvre(ff.param, keep.front().id);
+  }
+}
+
 }  // namespace
 
 bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
@@ -461,6 +575,12 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     double value = 0, rel = 0;
   };
   std::map<std::string, Estimate> estimate;  // effect -> its best-determined estimate
+  std::map<std::string, Eigen::VectorXd> contrib[6];  // per axis: each finding's fitted part (train rows)
+  Eigen::VectorXd resid_after[6];                      // per axis: the residual after its findings
+  for (int a = 0; a < 6; ++a) {
+    resid_after[a].resize(nt);
+    for (int i = 0; i < nt; ++i) resid_after[a][i] = r.residual(train[i], a);
+  }
   for (int ax = 0; ax < 6; ++ax) {
     Problem pb;
     pb.component = kAxis[ax];
@@ -562,14 +682,22 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
       if (ff.engine.ambiguous && !ff.engine.alternatives.empty())
         ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);
       d.findings.push_back(ff);
-      if (!P.apply) continue;
-      // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
-      // several axes, or in other shapes); keep the best-determined (smallest relative error).
-      const std::string group = P.id.rfind("ground_effect:", 0) == 0 ? P.id.substr(0, P.id.rfind(':')) : P.id;
-      const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
-      auto it = estimate.find(group);
-      if (it == estimate.end() || rel < it->second.rel) estimate[group] = {P.id, ff.value, rel};
+      contrib[ax][P.id] = X.col(static_cast<int>(f)) * beta[static_cast<int>(f)];
     }
+    resid_after[ax] = e;
+  }
+  ResolveAcrossAxes(ps, train, contrib, resid_after, opt, &d);
+  for (const FlightFinding& ff : d.findings) {
+    const Param* pp = nullptr;
+    for (const Param& P : ps)
+      if (P.id == ff.param) pp = &P;
+    if (!pp || !pp->apply) continue;
+    // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
+    // several axes, or in other shapes); keep the best-determined (smallest relative error).
+    const std::string group = ff.param.rfind("ground_effect:", 0) == 0 ? ff.param.substr(0, ff.param.rfind(':')) : ff.param;
+    const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
+    auto it = estimate.find(group);
+    if (it == estimate.end() || rel < it->second.rel) estimate[group] = {ff.param, ff.value, rel};
   }
   // The extended plant: each parameter once (the estimate with the smallest standard error).
   // Each estimate must make the replay better over all six axes on the fitted blocks (an

@@ -416,17 +416,23 @@ void DrawerScenario(const ScenarioOptions& opt, Scenario* s) {
 // about 6 N in 0.5 s, within the throttle range the bench model saw), held 1 s. Where the
 // motors' lag shows (the thrust rate reaches 33 N/s, so 65 ms more lag is a 2 N error); also a
 // flight in which the thrust and the acceleration change together, unlike a hover.
-void VerticalSteps(const ScenarioOptions& opt, Scenario* s) {
-  s->name = "vertical-steps";
-  s->summary = "altitude steps of +-0.3 m in 1 s from a 1 m hover: fast thrust changes (not in the paper)";
-  const double settle = 2.0, h = 0.3, T = 1.0, hold = 1.0;
+// ---- ground-steps (not in the paper): the same steps near the floor: hover 4 s at 0.3 m (the
+// lower rotor 1.6 radii above the floor, the frame's bottom 130 mm), then steps to 0.6 m (4.1
+// radii). A hover at one height cannot tell a rotor's thrust gain from its ground effect (both
+// scale its thrust by a constant there); the steps change the height and separate them.
+void VerticalSteps(const std::string& name, double z0, double settle, const ScenarioOptions& opt, Scenario* s) {
+  s->name = name;
+  s->summary = z0 > 0.5 ? "altitude steps of +-0.3 m in 1 s from a 1 m hover: fast thrust changes (not in the paper)"
+                        : "hover 4 s at 0.3 m over the floor, then steps to 0.6 m and back: ground effect against height (not in the paper)";
+  const double h = 0.3, T = 1.0, hold = 1.0;
   const int cycles = opt.short_run ? 2 : 4;
   const double period = 2 * (T + hold);
   s->duration_s = settle + cycles * period;
   s->eval_start_s = settle;
   s->eval_end_s = s->duration_s;
+  s->start = Vec3(0, 0, z0);
   s->reference = [=](double t, ControlReference* r) {
-    double z = 1.0, vz = 0, az = 0;
+    double z = z0, vz = 0, az = 0;
     if (t > settle) {
       const double tc = std::fmod(t - settle, period);
       const bool up = tc < T + hold;
@@ -434,7 +440,7 @@ void VerticalSteps(const ScenarioOptions& opt, Scenario* s) {
       double ds = 0, dds = 0;
       const double sm = SmoothStep(std::min(ts / T, 1.0), &ds, &dds);
       const double sign = up ? 1.0 : -1.0;
-      z = up ? 1.0 + h * sm : 1.0 + h - h * sm;
+      z = up ? z0 + h * sm : z0 + h - h * sm;
       vz = sign * h * ds / T;
       az = sign * h * dds / (T * T);
     }
@@ -446,14 +452,14 @@ void VerticalSteps(const ScenarioOptions& opt, Scenario* s) {
   s->fail_pos_m = 0.5;
   s->failure_criterion = "position error > 0.5 m or tilt > 35 deg";
   s->table_metrics = {"z_rmse_mm", "max_abs_ez_mm", "pos_rmse_mm"};
-  s->note = "not one of the paper's experiments: a manoeuvre for diagnose-flight (motor lag, mass)";
+  s->note = "not one of the paper's experiments: a manoeuvre for diagnose-flight (motor lag, mass, ground effect)";
 }
 
 }  // namespace
 
 std::vector<std::string> ScenarioNames() {
   return {"8-shape", "pitch-transition", "table-overflight", "payload-100g",
-          "payload-200g", "long-hover", "tether", "drawer", "vertical-steps"};
+          "payload-200g", "long-hover", "tether", "drawer", "vertical-steps", "ground-steps"};
 }
 
 bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario* out,
@@ -467,7 +473,8 @@ bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario*
   else if (name == "long-hover") LongHover(opt, &s);
   else if (name == "tether") TetherScenario(opt, &s);
   else if (name == "drawer") DrawerScenario(opt, &s);
-  else if (name == "vertical-steps") VerticalSteps(opt, &s);
+  else if (name == "vertical-steps") VerticalSteps(name, 1.0, 2.0, opt, &s);
+  else if (name == "ground-steps") VerticalSteps(name, 0.3, 4.0, opt, &s);
   else {
     std::string list;
     for (const auto& n : ScenarioNames()) list += (list.empty() ? "" : ", ") + n;
