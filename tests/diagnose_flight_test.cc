@@ -200,6 +200,22 @@ TEST(DiagnoseFlight, AmbiguousCausesNameTheManoeuvreThatSeparatesThem) {
   EXPECT_LT(dw.heldout_rmse_after[2], 0.5 * dw.heldout_rmse_before[2]);
 }
 
+// Channel roles as on the bench (ident/diagnose/roles.h): a response is never a cause, and a
+// malformed roles comment is an error that names where it is.
+TEST(DiagnoseFlight, ChannelRolesAreTheBenchRoles) {
+  CsvTable log = WithoutTruthColumns(Fly("vertical-steps", nullptr, 1));
+  log.comments.push_back("roles: vbat=response");
+  const FlightDiagnosis d = Diagnose(log);
+  bool noted = false;
+  for (const auto& n : d.notes) noted |= n.find("vbat is a response") != std::string::npos;
+  EXPECT_TRUE(noted);
+  log.comments.back() = "roles: vbat=sometimes";
+  FlightDiagnosis bad;
+  std::string err;
+  EXPECT_FALSE(DiagnoseFlight(log, Load().nominal, FlightDiagnoseOptions{}, &bad, &err));
+  EXPECT_NE(err.find("sometimes"), std::string::npos) << err;
+}
+
 TEST(DiagnoseFlight, TruthOnlyColumnsDoNotChangeTheFindings) {
   const CsvTable log = Fly("8-shape", [](sim::PlantParams* p) { p->cg_offset.x() = 0.004; }, 3);
   ASSERT_TRUE(log.has("wt_Fz") && log.has("act_eta1") && log.has("payload_kg"));

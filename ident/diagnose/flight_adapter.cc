@@ -7,6 +7,7 @@
 #include <map>
 #include <set>
 
+#include "ident/diagnose/roles.h"
 #include "ident/diagnose/stats.h"
 
 namespace flt::diagnose {
@@ -302,33 +303,14 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
   return ps;
 }
 
-// Roles: a "# roles: a=response, b=condition" comment marks channels; responses never enter.
-std::set<std::string> Responses(const CsvTable& log) {
-  std::set<std::string> out;
-  for (const auto& c : log.comments) {
-    const size_t at = c.find("roles:");
-    if (at == std::string::npos) continue;
-    std::string rest = c.substr(at + 6), item;
-    rest += ",";
-    for (char ch : rest) {
-      if (ch == ',') {
-        const size_t eq = item.find('=');
-        if (eq != std::string::npos) {
-          std::string k = item.substr(0, eq), v = item.substr(eq + 1);
-          auto trim = [](std::string s) {
-            while (!s.empty() && s.front() == ' ') s.erase(s.begin());
-            while (!s.empty() && s.back() == ' ') s.pop_back();
-            return s;
-          };
-          if (trim(v) == "response") out.insert(trim(k));
-        }
-        item.clear();
-      } else {
-        item += ch;
-      }
-    }
-  }
-  return out;
+// Roles (roles.h, as on the bench): a "# roles: a=response, b=condition" comment marks
+// channels; responses never enter a hypothesis.
+bool Responses(const CsvTable& log, std::set<std::string>* out, std::string* error) {
+  ChannelRoles roles;
+  if (!ParseRoleCommentList(log.comments, log.source, &roles, error)) return false;
+  for (const auto& [name, role] : roles.role)
+    if (role == Role::kResponse) out->insert(name);
+  return true;
 }
 
 std::string Manoeuvre(const std::string& a, const std::string& b) {
@@ -566,7 +548,8 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
   }
   std::vector<Param> ps = BuildParams(log, plant, r, error);
   if (ps.empty()) return false;
-  const std::set<std::string> responses = Responses(log);
+  std::set<std::string> responses;
+  if (!Responses(log, &responses, error)) return false;
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
   const int nt = static_cast<int>(train.size());
   // Per axis: the engine with the flight dictionary.
