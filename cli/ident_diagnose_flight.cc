@@ -106,6 +106,10 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
     if (a->seed) id.seed = a->seed;
     if (!a->no_fly && (known || (!id.scenario.empty() && !id.controller.empty()))) {
       const std::string params_path = a->params.empty() ? DefaultDataFileForIdent("vehicle.json") : a->params;
+      if (params_path.empty()) {
+        *status = Fail(c, "flying again needs the vehicle parameters: data/vehicle.json is not in the working directory (use --params FILE, or --no-fly)");
+        return;
+      }
       VehicleParams vp;
       if (!LoadVehicleParams(params_path, &vp, &err) ||
           !diagnose::FlyAgain(log, id, model, vp, plant.params, d.extended, &again, &err)) {
