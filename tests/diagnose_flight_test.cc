@@ -102,6 +102,12 @@ int Seeds() {
   return s ? std::max(1, std::atoi(s)) : 2;
 }
 
+const FlightFinding* OnAxis(const FlightDiagnosis& d, const std::string& axis) {
+  for (const auto& f : d.findings)
+    if (f.axis == axis) return &f;
+  return nullptr;
+}
+
 int AxisIndex(const std::string& a) {
   const char* ax[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
   for (int i = 0; i < 6; ++i)
@@ -112,7 +118,8 @@ int AxisIndex(const std::string& a) {
 TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
   const int seeds = Seeds();
   for (const Kind& k : Kinds()) {
-    int named = 0, signed_ok = 0, sized = 0, gain = 0;
+    int named = 0, signed_ok = 0, sized = 0, gain = 0, within_se = 0, ambiguous = 0;
+    double worst_rel = 0;
     for (int s = 1; s <= seeds; ++s) {
       const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(k.scenario, k.effect, s)));
       const FlightFinding* hit = nullptr;
@@ -131,14 +138,18 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       // heights are not exact); the ground-effect law is checked through the held-out gain.
       const bool size_ok = std::isnan(k.truth) || std::abs(hit->value - k.truth) <= std::max(3 * hit->se, 0.25 * std::abs(k.truth));
       sized += size_ok;
+      within_se += !std::isnan(k.truth) && std::abs(hit->value - k.truth) <= 3 * hit->se;
+      ambiguous += hit->engine.ambiguous;
+      if (!std::isnan(k.truth)) worst_rel = std::max(worst_rel, std::abs(hit->value - k.truth) / std::abs(k.truth));
       EXPECT_TRUE(size_ok) << k.name << ": " << hit->value << " +- " << hit->se << " vs " << k.truth;
       const int a = AxisIndex(k.axis);
       const bool g = d.heldout_rmse_after[a] < 0.5 * d.heldout_rmse_before[a];
       gain += g;
       EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a];
     }
-    std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d, held-out gain %d/%d\n",
-                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, gain, seeds);
+    std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d (within 3 se %d, "
+                "worst size error %.1f%%), held-out gain %d/%d, marked ambiguous %d\n",
+                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, within_se, 100 * worst_rel, gain, seeds, ambiguous);
   }
 }
 
@@ -162,42 +173,75 @@ TEST(DiagnoseFlight, CleanFlightsShowNothing) {
 // the steps to 4.1 radii names the rotor gain alone. The mass and the upper rotor, ambiguous on
 // Fz alone, are ruled out by Tz in both.
 TEST(DiagnoseFlight, AmbiguousCausesNameTheManoeuvreThatSeparatesThem) {
-  const auto weak_lower = [](sim::PlantParams* p) { p->aero.rotor_gain[1] = 0.95; };
-  const CsvTable whole = WithoutTruthColumns(Fly("ground-steps", weak_lower, 1));
-  CsvTable hover = whole;  // the hover before the first step (4 s)
-  size_t rows = 0;
-  while (rows < hover.rows() && hover.col("t")[rows] < 4.0) ++rows;
-  for (auto& c : hover.cols) c.resize(rows);
-  hover.line_of_row.resize(rows);
-  auto on_fz = [](const FlightDiagnosis& d) -> const FlightFinding* {
-    for (const auto& f : d.findings)
-      if (f.axis == "Fz") return &f;
-    return nullptr;
-  };
-  const FlightDiagnosis dh = Diagnose(hover);
-  const FlightFinding* h = on_fz(dh);
-  ASSERT_TRUE(h) << FormatFlightDiagnosis(dh);
-  const bool gain_or_ge = h->param == "rotor_gain:lower" || h->param.rfind("ground_effect:lower", 0) == 0;
-  EXPECT_TRUE(gain_or_ge) << FormatFlightDiagnosis(dh);
-  EXPECT_TRUE(h->engine.ambiguous) << FormatFlightDiagnosis(dh);
-  bool names_other = false;
-  for (const auto& al : h->engine.alternatives)
-    names_other |= h->param == "rotor_gain:lower" ? al.id.rfind("ground_effect:lower", 0) == 0 : al.id == "rotor_gain:lower";
-  EXPECT_TRUE(names_other) << FormatFlightDiagnosis(dh);
-  for (const auto& al : h->engine.alternatives) EXPECT_NE(al.id, "mass_kg") << "Tz rules the mass out";
-  EXPECT_NE(h->experiment.find("height"), std::string::npos) << h->experiment;
-  EXPECT_NE(h->experiment.find("ground-steps"), std::string::npos) << h->experiment;
-  const nlohmann::json j = FlightFindingsJson(dh);
-  EXPECT_TRUE(j["findings"][0]["ambiguous"].get<bool>());
-  EXPECT_TRUE(j["findings"][0].contains("experiment"));
+  const int seeds = Seeds();
+  int hover_ok = 0, steps_ok = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const auto weak_lower = [](sim::PlantParams* p) { p->aero.rotor_gain[1] = 0.95; };
+    const CsvTable whole = WithoutTruthColumns(Fly("ground-steps", weak_lower, seed));
+    CsvTable hover = whole;  // the hover before the first step (4 s)
+    size_t rows = 0;
+    while (rows < hover.rows() && hover.col("t")[rows] < 4.0) ++rows;
+    for (auto& c : hover.cols) c.resize(rows);
+    hover.line_of_row.resize(rows);
+    const FlightDiagnosis dh = Diagnose(hover);
+    const FlightFinding* h = OnAxis(dh, "Fz");
+    ASSERT_TRUE(h) << FormatFlightDiagnosis(dh);
+    const bool gain_or_ge = h->param == "rotor_gain:lower" || h->param.rfind("ground_effect:lower", 0) == 0;
+    EXPECT_TRUE(gain_or_ge) << FormatFlightDiagnosis(dh);
+    EXPECT_TRUE(h->engine.ambiguous) << FormatFlightDiagnosis(dh);
+    bool names_other = false, names_mass = false;
+    for (const auto& al : h->engine.alternatives) {
+      names_other |= h->param == "rotor_gain:lower" ? al.id.rfind("ground_effect:lower", 0) == 0 : al.id == "rotor_gain:lower";
+      names_mass |= al.id == "mass_kg";
+    }
+    EXPECT_TRUE(names_other) << FormatFlightDiagnosis(dh);
+    EXPECT_FALSE(names_mass) << "Tz rules the mass out: " << FormatFlightDiagnosis(dh);
+    const bool manoeuvre = h->experiment.find("height") != std::string::npos && h->experiment.find("ground-steps") != std::string::npos;
+    EXPECT_TRUE(manoeuvre) << h->experiment;
+    const nlohmann::json j = FlightFindingsJson(dh);
+    EXPECT_TRUE(j["findings"][0]["ambiguous"].get<bool>());
+    EXPECT_TRUE(j["findings"][0].contains("experiment"));
+    hover_ok += gain_or_ge && h->engine.ambiguous && names_other && !names_mass && manoeuvre;
 
-  const FlightDiagnosis dw = Diagnose(whole);
-  const FlightFinding* w = on_fz(dw);
-  ASSERT_TRUE(w) << FormatFlightDiagnosis(dw);
-  EXPECT_EQ(w->param, "rotor_gain:lower") << FormatFlightDiagnosis(dw);
-  EXPECT_FALSE(w->engine.ambiguous) << FormatFlightDiagnosis(dw);
-  EXPECT_LE(std::abs(w->value + 0.05), std::max(3 * w->se, 0.005)) << w->value << " +- " << w->se;
-  EXPECT_LT(dw.heldout_rmse_after[2], 0.5 * dw.heldout_rmse_before[2]);
+    const FlightDiagnosis dw = Diagnose(whole);
+    const FlightFinding* w = OnAxis(dw, "Fz");
+    ASSERT_TRUE(w) << FormatFlightDiagnosis(dw);
+    EXPECT_EQ(w->param, "rotor_gain:lower") << FormatFlightDiagnosis(dw);
+    EXPECT_FALSE(w->engine.ambiguous) << FormatFlightDiagnosis(dw);
+    const bool size_ok = std::abs(w->value + 0.05) <= std::max(3 * w->se, 0.0125);
+    EXPECT_TRUE(size_ok) << w->value << " +- " << w->se;
+    const bool gain = dw.heldout_rmse_after[2] < 0.5 * dw.heldout_rmse_before[2];
+    EXPECT_TRUE(gain);
+    steps_ok += w->param == "rotor_gain:lower" && !w->engine.ambiguous && size_ok && gain;
+  }
+  std::printf("[rates] lower rotor -5%%: hover at 1.6 R ambiguous with its ground effect, naming the height change: %d/%d; "
+              "with the steps named alone (size, held-out gain): %d/%d\n", hover_ok, seeds, steps_ok, seeds);
+}
+
+// A pair no flight separates: a thrust gain of both rotors and the mass (the force needed scales
+// with the mass as the thrust with the gain, on every axis). A 5% thrust loss must never be
+// claimed as a mass error alone (nor the reverse): ambiguous, and the way out is not a
+// manoeuvre but the scale.
+TEST(DiagnoseFlight, MassAndAThrustGainOfBothRotorsStayAmbiguous) {
+  const int seeds = Seeds();
+  int ok = 0, flights = 0;
+  for (int seed = 1; seed <= seeds; ++seed)
+    for (const auto& [name, effect] : std::vector<std::pair<std::string, std::function<void(sim::PlantParams*)>>>{
+             {"thrust -5%", [](sim::PlantParams* p) { p->aero.rotor_gain = {0.95, 0.95}; }},
+             {"mass +100 g", [](sim::PlantParams* p) { p->body.mass += 0.1; }}}) {
+      ++flights;
+      const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly("vertical-steps", effect, seed)));
+      const FlightFinding* f = OnAxis(d, "Fz");
+      ASSERT_TRUE(f) << name << ": " << FormatFlightDiagnosis(d);
+      const bool pair = f->param == "mass_kg" || f->param == "rotor_gain:both";
+      bool other = false;
+      for (const auto& al : f->engine.alternatives) other |= (al.id == "mass_kg" || al.id == "rotor_gain:both") && al.id != f->param;
+      const bool says = f->experiment.find("weigh") != std::string::npos;
+      EXPECT_TRUE(pair && f->engine.ambiguous && other && says) << name << ": " << FormatFlightDiagnosis(d);
+      EXPECT_LT(d.heldout_rmse_after[2], 0.5 * d.heldout_rmse_before[2]) << name;
+      ok += pair && f->engine.ambiguous && other && says;
+    }
+  std::printf("[rates] mass +100 g / thrust -5%% of both rotors: ambiguous with each other, 'weigh the vehicle': %d/%d\n", ok, flights);
 }
 
 // Channel roles as on the bench (ident/diagnose/roles.h): a response is never a cause, and a

@@ -115,6 +115,24 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       ps.push_back(q);
     }
   }
+  // Both rotors' thrust by one gain (air density, a batch of propellers, the ESCs' calibration).
+  {
+    Param g;
+    g.id = "rotor_gain:both";
+    g.cause = "both rotors give a different thrust than the plant says, by one gain (air density, propellers, ESC calibration)";
+    g.law = "T_i = (rotor_gain_i + c) * T_i, both rotors";
+    g.unit = "1";
+    g.keys = {"rotor_gain"};
+    g.var = "u_eta_mean";
+    g.var_unit = "1";
+    g.S = r.rotor_dgain.leftCols(6) + r.rotor_dgain.rightCols(6);
+    const int c1 = log.find("u_eta1"), c2 = log.find("u_eta2");
+    g.x = Eigen::VectorXd(n);
+    for (int k = 0; k < n; ++k) g.x[k] = 0.5 * (log.cols[c1][k] + log.cols[c2][k]);
+    g.apply = [](sim::PlantParams* q, double c) { q->aero.rotor_gain[0] += c, q->aero.rotor_gain[1] += c; };
+    g.plausible = 0.5;
+    ps.push_back(g);
+  }
   // Drag per body axis.
   for (int j = 0; j < 3; ++j) {
     Param lin, quad, ang;
@@ -322,10 +340,12 @@ std::string Manoeuvre(const std::string& a, const std::string& b) {
     return "at one height over a surface a rotor's thrust gain and its ground effect scale its thrust alike: change the "
            "height, e.g. steps between 1.5 and 4 rotor radii over the floor (float-sim scenario ground-steps) or the same "
            "manoeuvre away from any surface and over it (the gain stays, the ground effect changes with h/R)";
+  if (has("mass_kg") && has("rotor_gain:both"))
+    return "no flight manoeuvre separates them: the force the vehicle needs scales with its mass as its thrust with a "
+           "gain of both rotors, in every manoeuvre and on every axis; weigh the vehicle (the gain is then what remains)";
   if (has("mass_kg") && has("rotor_gain"))
     return "the force the vehicle needs scales with its mass as its thrust with a rotor's gain, in every manoeuvre; one "
-           "rotor's gain also changes the yaw torque (Tz): fly long enough for Tz to show it (yaw steps); for a gain of "
-           "both rotors against the mass, weigh the vehicle";
+           "rotor's gain also changes the yaw torque (Tz): fly long enough for Tz to show it (yaw steps)";
   if (has("drag") && has("condition:t"))
     return "fly the same path at two speeds, in both directions, early and late in the flight";
   if (has("cg_offset") && has("drag"))
