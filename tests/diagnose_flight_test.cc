@@ -125,6 +125,8 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       const FlightFinding* hit = nullptr;
       for (const auto& f : d.findings)
         if (f.axis == k.axis && f.param.rfind(k.param_prefix, 0) == 0) hit = &f;
+      if (hit && hit->engine.ambiguous && std::getenv("FLOAT_DIAGNOSE_FLIGHT_VERBOSE"))
+        std::printf("%s, seed %d: %s", k.name.c_str(), s, FormatFlightDiagnosis(d).c_str());
       if (!hit) {
         ADD_FAILURE() << k.name << ", seed " << s << ": not named on " << k.axis << "; " << FormatFlightDiagnosis(d);
         continue;
@@ -148,8 +150,9 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a];
     }
     std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d (within 3 se %d, "
-                "worst size error %.1f%%), held-out gain %d/%d, marked ambiguous %d\n",
-                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, within_se, 100 * worst_rel, gain, seeds, ambiguous);
+                "worst size error %s), held-out gain %d/%d, marked ambiguous %d\n",
+                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, within_se,
+                std::isnan(k.truth) ? "n/a: a law" : (std::to_string(100 * worst_rel).substr(0, 4) + "%").c_str(), gain, seeds, ambiguous);
   }
 }
 

@@ -440,6 +440,11 @@ bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const F
   return true;
 }
 
+// The ground-effect shapes of one rotor are one effect (seen on several axes, or in other shapes).
+std::string EffectGroup(const std::string& id) {
+  return id.rfind("ground_effect:", 0) == 0 ? id.substr(0, id.rfind(':')) : id;
+}
+
 // A cause is one plant parameter and acts on all six axes at once; the engine weighs the
 // alternatives of a finding on its own axis. Across the axes: each candidate (the finding's
 // parameter and its alternatives) gets one size, fitted to every axis (weights: the smallest
@@ -461,15 +466,15 @@ void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& tra
     std::vector<const Param*> cand = {find(ff.param)};
     for (const auto& al : ff.engine.alternatives) cand.push_back(find(al.id));
     if (std::find(cand.begin(), cand.end(), nullptr) != cand.end()) continue;
-    std::set<std::string> ids;
-    for (const Param* P : cand) ids.insert(P->id);
+    std::set<std::string> ids;  // by effect: a ground-effect shape found on another axis is the same effect
+    for (const Param* P : cand) ids.insert(EffectGroup(P->id));
     double w[6];
     Eigen::VectorXd y[6];
     for (int a = 0; a < 6; ++a) {
       w[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
       y[a] = resid_after[a];
       for (const auto& [id, v] : contrib[a])
-        if (ids.count(id)) y[a] += v;
+        if (ids.count(EffectGroup(id))) y[a] += v;
     }
     const int m = static_cast<int>(cand.size());
     std::vector<std::array<double, 6>> misfit(m);
@@ -697,7 +702,7 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     if (!pp || !pp->apply) continue;
     // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
     // several axes, or in other shapes); keep the best-determined (smallest relative error).
-    const std::string group = ff.param.rfind("ground_effect:", 0) == 0 ? ff.param.substr(0, ff.param.rfind(':')) : ff.param;
+    const std::string group = EffectGroup(ff.param);
     const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
     auto it = estimate.find(group);
     if (it == estimate.end() || rel < it->second.rel) estimate[group] = {ff.param, ff.value, rel};
