@@ -36,8 +36,10 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
   for (const auto& f : d.findings) {
     std::string keys;
     for (const auto& k : f.plant_keys) keys += (keys.empty() ? "" : ", ") + k;
+    std::string alts;
+    for (const auto& al : f.engine.alternatives) alts += (alts.empty() ? "" : ", ") + al.id;
     rows.push_back({f.axis, f.cause, f.law, Num(f.value) + " ± " + Num(f.se, 2) + " " + f.unit, keys,
-                    f.engine.ambiguous ? "ambiguous: " + f.experiment : "no"});
+                    f.engine.ambiguous ? "ambiguous with " + alts + ": " + f.experiment : "no"});
   }
   if (!rows.empty()) page.Table({"axis", "cause", "law", "size", "plant keys", "ambiguous"}, rows, {});
   page.Section("Held-out gain", "gain");
