@@ -1,11 +1,13 @@
 #include "ident/diagnose/flight_adapter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <map>
 #include <set>
 
+#include "ident/diagnose/roles.h"
 #include "ident/diagnose/stats.h"
 
 namespace flt::diagnose {
@@ -30,6 +32,7 @@ struct Param {
   Eigen::MatrixXd S;
   Eigen::VectorXd x;  // the named variable (evidence, cause key)
   std::function<void(sim::PlantParams*, double)> apply;
+  bool nonlinear = false;  // S is a secant: the size is refined on the replay (RefineNonlinear)
 };
 
 // GE table nodes (h/R) an extension writes.
@@ -111,6 +114,24 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       };
       ps.push_back(q);
     }
+  }
+  // Both rotors' thrust by one gain (air density, a batch of propellers, the ESCs' calibration).
+  {
+    Param g;
+    g.id = "rotor_gain:both";
+    g.cause = "both rotors give a different thrust than the plant says, by one gain (air density, propellers, ESC calibration)";
+    g.law = "T_i = (rotor_gain_i + c) * T_i, both rotors";
+    g.unit = "1";
+    g.keys = {"rotor_gain"};
+    g.var = "u_eta_mean";
+    g.var_unit = "1";
+    g.S = r.rotor_dgain.leftCols(6) + r.rotor_dgain.rightCols(6);
+    const int c1 = log.find("u_eta1"), c2 = log.find("u_eta2");
+    g.x = Eigen::VectorXd(n);
+    for (int k = 0; k < n; ++k) g.x[k] = 0.5 * (log.cols[c1][k] + log.cols[c2][k]);
+    g.apply = [](sim::PlantParams* q, double c) { q->aero.rotor_gain[0] += c, q->aero.rotor_gain[1] += c; };
+    g.plausible = 0.5;
+    ps.push_back(g);
   }
   // Drag per body axis.
   for (int j = 0; j < 3; ++j) {
@@ -227,29 +248,52 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       ps.push_back(c);
     }
   }
-  // Actuator lag: secant sensitivity of the replay to each time constant.
-  for (int a = 0; a < 6; ++a) {
+  // Actuator lag, per actuator (and both motors together: two motors of one type, one ESC
+  // setting): each motor's thrust follows its commanded thrust through a first-order lag
+  // (each servo its commanded deflection). The effect is not linear in the time constant: the
+  // sensitivity is the secant of the replay from tau to 2 tau (lags err slow far more often
+  // than fast, and a lag that matters is of the order of the nominal), and the size is then
+  // refined on the replay itself (RefineNonlinear). Where a rotor's sensitivity shows: its
+  // thrust rate on Fz (climb and descent steps), its reaction torque rate on Tz.
+  struct Lag {
+    std::string id, what;
+    std::vector<int> acts;
+  };
+  std::vector<Lag> lags;
+  for (int a = 0; a < 6; ++a)
+    lags.push_back({std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]",
+                    std::string(a < 2 ? "the motor of " : "the servo of ") + kAct[a], {a}});
+  lags.push_back({"motor_tau_s[both]", "both motors (eta1 and eta2)", {0, 1}});
+  for (const Lag& lg : lags) {
+    auto tau_of = [](sim::PlantParams* q, int a) { return a < 2 ? &q->motor_tau_s[a] : &q->servo_tau_s[a - 2]; };
+    const std::vector<int> acts = lg.acts;
+    auto apply = [acts, tau_of](sim::PlantParams* pp, double c) {
+      for (int a : acts) *tau_of(pp, a) = std::max(1e-3, *tau_of(pp, a) + c);
+    };
     sim::PlantParams q = p;
-    double* tau = a < 2 ? &q.motor_tau_s[a] : &q.servo_tau_s[a - 2];
-    const double d = 0.5 * *tau;
-    *tau += d;
+    const double d = *tau_of(&q, acts[0]);
+    apply(&q, d);
     FlightReplay r2;
     if (!ReplayFlight(log, q, &r2, error)) return {};
+    const bool motor = acts[0] < 2;
     Param l;
-    l.id = std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]";
-    l.cause = std::string("the ") + (a < 2 ? "motor of " : "servo of ") + kAct[a] + " responds with another lag than the plant's";
-    l.law = std::string("first-order lag, tau_") + kAct[a] + " + c";
+    l.id = lg.id;
+    l.cause = lg.what + (acts.size() > 1 ? " respond" : " responds") + " with another lag than the plant's";
+    l.law = motor ? std::string("T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (") +
+                        (acts.size() > 1 ? "eta1 and eta2" : kAct[acts[0]]) + ")"
+                  : std::string("d(s) = d_cmd(s) / (1 + (tau + c) s), first-order lag of the commanded deflection (") +
+                        kAct[acts[0]] + ")";
     l.unit = "s";
-    l.keys = {a < 2 ? "motor_tau_s" : "servo_tau_s"};
+    l.keys = {motor ? "motor_tau_s" : "servo_tau_s"};
     l.plausible = 0.3;
-    l.var = std::string("rate_u_") + kAct[a];
-    l.var_unit = a < 2 ? "1/s" : "deg/s";
+    l.var = acts.size() > 1 ? std::string("rate_u_eta_mean") : std::string("rate_u_") + kAct[acts[0]];
+    l.var_unit = motor ? "1/s" : "deg/s";
     l.S = (r2.predicted - r.predicted) / d;
-    l.x = r.act_rate.col(a);
-    l.apply = [a](sim::PlantParams* pp, double c) {
-      double* t = a < 2 ? &pp->motor_tau_s[a] : &pp->servo_tau_s[a - 2];
-      *t = std::max(1e-3, *t + c);
-    };
+    l.x = r.act_rate.col(acts[0]);
+    for (size_t i = 1; i < acts.size(); ++i) l.x += r.act_rate.col(acts[i]);
+    l.x /= static_cast<double>(acts.size());
+    l.apply = apply;
+    l.nonlinear = true;
     ps.push_back(l);
   }
   // Conditions without a plant key: the residual drifts with time or follows the battery.
@@ -277,33 +321,14 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
   return ps;
 }
 
-// Roles: a "# roles: a=response, b=condition" comment marks channels; responses never enter.
-std::set<std::string> Responses(const CsvTable& log) {
-  std::set<std::string> out;
-  for (const auto& c : log.comments) {
-    const size_t at = c.find("roles:");
-    if (at == std::string::npos) continue;
-    std::string rest = c.substr(at + 6), item;
-    rest += ",";
-    for (char ch : rest) {
-      if (ch == ',') {
-        const size_t eq = item.find('=');
-        if (eq != std::string::npos) {
-          std::string k = item.substr(0, eq), v = item.substr(eq + 1);
-          auto trim = [](std::string s) {
-            while (!s.empty() && s.front() == ' ') s.erase(s.begin());
-            while (!s.empty() && s.back() == ' ') s.pop_back();
-            return s;
-          };
-          if (trim(v) == "response") out.insert(trim(k));
-        }
-        item.clear();
-      } else {
-        item += ch;
-      }
-    }
-  }
-  return out;
+// Roles (roles.h, as on the bench): a "# roles: a=response, b=condition" comment marks
+// channels; responses never enter a hypothesis.
+bool Responses(const CsvTable& log, std::set<std::string>* out, std::string* error) {
+  ChannelRoles roles;
+  if (!ParseRoleCommentList(log.comments, log.source, &roles, error)) return false;
+  for (const auto& [name, role] : roles.role)
+    if (role == Role::kResponse) out->insert(name);
+  return true;
 }
 
 std::string Manoeuvre(const std::string& a, const std::string& b) {
@@ -312,13 +337,22 @@ std::string Manoeuvre(const std::string& a, const std::string& b) {
     return "both rotors reach the surface together in this flight; fly over the obstacle at two or more heights (and "
            "with only the lower rotor over its edge) so that the rotors' heights over the surface change separately";
   if (has("ground_effect") && has("rotor_gain"))
-    return "fly the same manoeuvre away from any surface (the gain stays) and over it (the ground effect appears)";
+    return "at one height over a surface a rotor's thrust gain and its ground effect scale its thrust alike: change the "
+           "height, e.g. steps between 1.5 and 4 rotor radii over the floor (float-sim scenario ground-steps) or the same "
+           "manoeuvre away from any surface and over it (the gain stays, the ground effect changes with h/R)";
+  if (has("mass_kg") && has("rotor_gain:both"))
+    return "no flight manoeuvre separates them: the force the vehicle needs scales with its mass as its thrust with a "
+           "gain of both rotors, in every manoeuvre and on every axis; weigh the vehicle (the gain is then what remains)";
   if (has("mass_kg") && has("rotor_gain"))
-    return "a hover cannot tell mass from thrust: fly vertical steps (climb and descent accelerations of 1 m/s^2 or more)";
+    return "the force the vehicle needs scales with its mass as its thrust with a rotor's gain, in every manoeuvre; one "
+           "rotor's gain also changes the yaw torque (Tz): fly long enough for Tz to show it (yaw steps)";
   if (has("drag") && has("condition:t"))
     return "fly the same path at two speeds, in both directions, early and late in the flight";
   if (has("cg_offset") && has("drag"))
     return "hover still (no airspeed) and then fly at constant speed along the axis";
+  if (has("motor_tau_s") && a.find("motor_tau_s") != std::string::npos && b.find("motor_tau_s") != std::string::npos)
+    return "climb and descent steps change both rotors' thrust together: a yaw step changes them apart (Tz), which tells "
+           "one motor's lag from the other's";
   if (has("tau"))
     return "command steps of the actuator in question at hover (a lag shows in the response to fast commands only)";
   return "fly a manoeuvre in which " + a + " and " + b + " change independently";
@@ -347,6 +381,177 @@ Eigen::VectorXd Smooth(const Eigen::VectorXd& v, int w) {
   return o;
 }
 
+// Gauss-Newton on the replay for the findings of one axis whose parameters act nonlinearly
+// (actuator lags): the engine's secant column named the cause; its size is where the replay
+// with the changed plant explains the residual best, jointly with the axis's other findings
+// (linear: re-fitted each step). On return beta holds the lags' sizes, X the columns at the
+// solution (the last linearisation) and z the residual with the lags applied.
+bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const FlightReplay& r, const std::vector<Param>& ps,
+                     const std::vector<int>& fparam, const std::vector<int>& train, int ax, const Eigen::VectorXd& y,
+                     Eigen::MatrixXd* X, Eigen::VectorXd* beta, Eigen::VectorXd* z_out, std::string* error) {
+  std::vector<int> nl;
+  for (size_t f = 0; f < fparam.size(); ++f)
+    if (ps[fparam[f]].nonlinear) nl.push_back(static_cast<int>(f));
+  const int nt = static_cast<int>(train.size());
+  *z_out = y;
+  if (nl.empty()) return true;
+  Eigen::VectorXd c = *beta;
+  auto predicted_axis = [&](const Eigen::VectorXd& cv, Eigen::VectorXd* out) {
+    sim::PlantParams q = plant;
+    for (int f : nl) ps[fparam[f]].apply(&q, cv[f]);
+    FlightReplay rr;
+    if (!ReplayFlight(log, q, &rr, error)) return false;
+    out->resize(nt);
+    for (int i = 0; i < nt; ++i) (*out)[i] = rr.predicted(train[i], ax) - r.predicted(train[i], ax);
+    return true;
+  };
+  for (int it = 0; it < 6; ++it) {
+    Eigen::VectorXd g0;
+    if (!predicted_axis(c, &g0)) return false;
+    for (int f : nl) {
+      Eigen::VectorXd c2 = c, g1;
+      const double h = 0.02 + 0.1 * std::abs(c[f]);  // s: a tenth of the change, at least 20 ms
+      c2[f] += h;
+      if (!predicted_axis(c2, &g1)) return false;
+      X->col(f) = (g1 - g0) / h;
+    }
+    const Eigen::VectorXd z = y - g0;
+    const Eigen::VectorXd b = SolveLeastSquares(*X, z);
+    double step = 0;
+    for (size_t f = 0; f < fparam.size(); ++f) {
+      const bool is_nl = std::find(nl.begin(), nl.end(), static_cast<int>(f)) != nl.end();
+      if (is_nl) {
+        const double lim = ps[fparam[f]].plausible;
+        const double nc = std::clamp(c[static_cast<int>(f)] + b[static_cast<int>(f)], -lim, lim);
+        step = std::max(step, std::abs(nc - c[static_cast<int>(f)]));
+        c[static_cast<int>(f)] = nc;
+      } else {
+        c[static_cast<int>(f)] = b[static_cast<int>(f)];
+      }
+    }
+    if (step < 1e-4) break;
+  }
+  // At the solution: the residual with the lags applied (the caller re-fits the linear sizes and
+  // the standard errors against X; the lags' coefficients there are the last Gauss-Newton step).
+  Eigen::VectorXd g;
+  if (!predicted_axis(c, &g)) return false;
+  *z_out = y - g;
+  for (int f : nl) (*beta)[f] = c[f];
+  return true;
+}
+
+// The ground-effect shapes of one rotor are one effect (seen on several axes, or in other shapes).
+std::string EffectGroup(const std::string& id) {
+  return id.rfind("ground_effect:", 0) == 0 ? id.substr(0, id.rfind(':')) : id;
+}
+
+// A cause is one plant parameter and acts on all six axes at once; the engine weighs the
+// alternatives of a finding on its own axis. Across the axes: each candidate (the finding's
+// parameter and its alternatives) gets one size, fitted to every axis (weights: the smallest
+// effect worth a finding per axis), and a candidate is ruled out when on some axis it leaves an
+// error worth a finding that another candidate does not leave (and never the reverse). A mass
+// error has no torque, one rotor's gain has a yaw torque: Tz tells them apart even where Fz
+// cannot. What survives stays ambiguous, with the manoeuvre that would separate it.
+void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& train, const std::map<std::string, Eigen::VectorXd> contrib[6],
+                       const Eigen::VectorXd resid_after[6], const FlightDiagnoseOptions& opt, FlightDiagnosis* d) {
+  const int nt = static_cast<int>(train.size());
+  auto find = [&](const std::string& id) -> const Param* {
+    for (const Param& P : ps)
+      if (P.id == id) return &P;
+    return nullptr;
+  };
+  const char* axes[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+  for (FlightFinding& ff : d->findings) {
+    if (!ff.engine.ambiguous) continue;
+    std::vector<const Param*> cand = {find(ff.param)};
+    for (const auto& al : ff.engine.alternatives) cand.push_back(find(al.id));
+    if (std::find(cand.begin(), cand.end(), nullptr) != cand.end()) continue;
+    std::set<std::string> ids;  // by effect: a ground-effect shape found on another axis is the same effect
+    for (const Param* P : cand) ids.insert(EffectGroup(P->id));
+    double w[6];
+    Eigen::VectorXd y[6];
+    for (int a = 0; a < 6; ++a) {
+      w[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
+      y[a] = resid_after[a];
+      for (const auto& [id, v] : contrib[a])
+        if (ids.count(EffectGroup(id))) y[a] += v;
+    }
+    const int m = static_cast<int>(cand.size());
+    std::vector<std::array<double, 6>> misfit(m);
+    std::vector<double> size(m);
+    for (int c = 0; c < m; ++c) {
+      double num = 0, den = 0;
+      Eigen::VectorXd S[6];
+      for (int a = 0; a < 6; ++a) {
+        S[a].resize(nt);
+        for (int i = 0; i < nt; ++i) S[a][i] = cand[c]->S(train[i], a);
+        num += S[a].dot(y[a]) / (w[a] * w[a]);
+        den += S[a].squaredNorm() / (w[a] * w[a]);
+      }
+      size[c] = den > 0 ? num / den : 0.0;
+      for (int a = 0; a < 6; ++a) misfit[c][a] = std::sqrt((y[a] - size[c] * S[a]).squaredNorm() / std::max(nt, 1));
+    }
+    std::vector<bool> out(m, false);
+    std::vector<std::string> why(m);
+    for (int c = 0; c < m; ++c)
+      for (int o = 0; o < m && !out[c]; ++o) {
+        if (o == c) continue;
+        bool worse = false, better = false;
+        int at = -1;
+        for (int a = 0; a < 6; ++a) {
+          if (misfit[c][a] - misfit[o][a] >= w[a]) worse = true, at = a;
+          if (misfit[o][a] - misfit[c][a] >= w[a]) better = true;
+        }
+        if (worse && !better) {
+          out[c] = true;
+          why[c] = cand[c]->id + " leaves " + Fmt(misfit[c][at]) + (at < 3 ? " N" : " N*m") + " RMS on " + axes[at] +
+                   " where " + cand[o]->id + " leaves " + Fmt(misfit[o][at]);
+        }
+      }
+    int survivors = 0, first = -1;
+    for (int c = 0; c < m; ++c)
+      if (!out[c]) survivors += 1, first = first < 0 ? c : first;
+    if (survivors == 0 || survivors == m) continue;
+    std::string note = ff.axis + ": " + ff.param + " is ambiguous on " + ff.axis + " alone; across the axes:";
+    for (int c = 0; c < m; ++c)
+      if (out[c]) note += " " + why[c] + ";";
+    if (out[0]) {  // the engine's choice is ruled out: the finding is the survivor
+      const Param& P = *cand[first];
+      ff.param = P.id;
+      ff.plant_keys = P.keys;
+      ff.cause = P.cause;
+      ff.law = P.law;
+      ff.unit = P.unit;
+      // Its size on this axis, with the other findings' parts removed; the standard error scaled
+      // from the engine's by the ratio of the columns' norms (same residual, same rows).
+      const int a = static_cast<int>(std::find_if(std::begin(axes), std::end(axes), [&](const char* s) { return ff.axis == s; }) - std::begin(axes));
+      Eigen::VectorXd S(nt);
+      for (int i = 0; i < nt; ++i) S[i] = P.S(train[i], a);
+      const double sn = S.squaredNorm();
+      const double v = sn > 0 ? S.dot(y[a]) / sn : 0.0;
+      const Eigen::VectorXd e = y[a] - v * S;
+      double rho = 0;
+      for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
+      rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
+      ff.se = sn > 0 ? std::sqrt(e.squaredNorm() / std::max(nt - 1, 1) * (1 + rho) / (1 - rho) / sn) : 0.0;
+      ff.value = v;
+      note += " the finding is " + P.id;
+    }
+    d->notes.push_back(note);
+    std::vector<Alternative> keep;
+    for (int c = 1; c < m; ++c)
+      if (!out[c]) keep.push_back(ff.engine.alternatives[c - 1]);
+    if (out[0]) {  // the former choice is no alternative; the survivors other than the new choice are
+      keep.clear();
+      for (int c = 1; c < m; ++c)
+        if (!out[c] && c != first) keep.push_back(ff.engine.alternatives[c - 1]);
+    }
+    ff.engine.alternatives = keep;
+    ff.engine.ambiguous = !keep.empty();
+    ff.experiment = keep.empty() ? std::string() : Manoeuvre(ff.param, keep.front().id);
+  }
+}
+
 }  // namespace
 
 bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
@@ -368,7 +573,8 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
   }
   std::vector<Param> ps = BuildParams(log, plant, r, error);
   if (ps.empty()) return false;
-  const std::set<std::string> responses = Responses(log);
+  std::set<std::string> responses;
+  if (!Responses(log, &responses, error)) return false;
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
   const int nt = static_cast<int>(train.size());
   // Per axis: the engine with the flight dictionary.
@@ -377,6 +583,12 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     double value = 0, rel = 0;
   };
   std::map<std::string, Estimate> estimate;  // effect -> its best-determined estimate
+  std::map<std::string, Eigen::VectorXd> contrib[6];  // per axis: each finding's fitted part (train rows)
+  Eigen::VectorXd resid_after[6];                      // per axis: the residual after its findings
+  for (int a = 0; a < 6; ++a) {
+    resid_after[a].resize(nt);
+    for (int i = 0; i < nt; ++i) resid_after[a][i] = r.residual(train[i], a);
+  }
   for (int ax = 0; ax < 6; ++ax) {
     Problem pb;
     pb.component = kAxis[ax];
@@ -447,8 +659,11 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
       X.col(static_cast<int>(f)) = pb.x.col(hyp_col[q]);
       fparam.push_back(hyp_param[q]);
     }
-    const Eigen::VectorXd beta = SolveLeastSquares(X, pb.y);
-    const Eigen::VectorXd e = pb.y - X * beta;
+    Eigen::VectorXd beta = SolveLeastSquares(X, pb.y), z;
+    if (!RefineNonlinear(log, plant, r, ps, fparam, train, ax, pb.y, &X, &beta, &z, error)) return false;
+    const Eigen::VectorXd b = SolveLeastSquares(X, z);
+    for (size_t f = 0; f < fparam.size(); ++f) beta[static_cast<int>(f)] = ps[fparam[f]].nonlinear ? beta[static_cast<int>(f)] + b[static_cast<int>(f)] : b[static_cast<int>(f)];
+    const Eigen::VectorXd e = z - X * b;
     double rho = 0;
     for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
     rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
@@ -475,20 +690,64 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
       if (ff.engine.ambiguous && !ff.engine.alternatives.empty())
         ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);
       d.findings.push_back(ff);
-      if (!P.apply) continue;
-      // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
-      // several axes, or in other shapes); keep the best-determined (smallest relative error).
-      const std::string group = P.id.rfind("ground_effect:", 0) == 0 ? P.id.substr(0, P.id.rfind(':')) : P.id;
-      const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
-      auto it = estimate.find(group);
-      if (it == estimate.end() || rel < it->second.rel) estimate[group] = {P.id, ff.value, rel};
+      contrib[ax][P.id] = X.col(static_cast<int>(f)) * beta[static_cast<int>(f)];
     }
+    resid_after[ax] = e;
+  }
+  ResolveAcrossAxes(ps, train, contrib, resid_after, opt, &d);
+  for (const FlightFinding& ff : d.findings) {
+    const Param* pp = nullptr;
+    for (const Param& P : ps)
+      if (P.id == ff.param) pp = &P;
+    if (!pp || !pp->apply) continue;
+    // One estimate per effect: the ground-effect shapes of one rotor are one effect (seen on
+    // several axes, or in other shapes); keep the best-determined (smallest relative error).
+    const std::string group = EffectGroup(ff.param);
+    const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
+    auto it = estimate.find(group);
+    if (it == estimate.end() || rel < it->second.rel) estimate[group] = {ff.param, ff.value, rel};
   }
   // The extended plant: each parameter once (the estimate with the smallest standard error).
+  // Each estimate must make the replay better over all six axes on the fitted blocks (an
+  // estimate from one axis that makes another worse is not the cause there: two motors' lags
+  // seen as one on Fz show on Tz): applied in order of precision, kept when the sum over the
+  // axes of RSS / nominal RSS falls.
   d.extended = plant;
-  for (const auto& [group, e] : estimate)
-    for (const Param& P : ps)
-      if (P.id == e.id) P.apply(&d.extended, e.value);
+  {
+    std::vector<Estimate> order;
+    for (const auto& [group, e] : estimate) order.push_back(e);
+    std::sort(order.begin(), order.end(), [](const Estimate& a, const Estimate& b) { return a.rel < b.rel; });
+    double rss0[6];
+    auto cost = [&](const FlightReplay& rr) {
+      double c = 0;
+      for (int a = 0; a < 6; ++a) {
+        double s2 = 0;
+        for (int k : train) s2 += rr.residual(k, a) * rr.residual(k, a);
+        c += s2 / rss0[a];
+      }
+      return c;
+    };
+    for (int a = 0; a < 6; ++a) {
+      rss0[a] = 1e-300;
+      for (int k : train) rss0[a] += r.residual(k, a) * r.residual(k, a);
+    }
+    double c_now = 6.0;
+    for (const Estimate& e : order)
+      for (const Param& P : ps) {
+        if (P.id != e.id) continue;
+        sim::PlantParams q = d.extended;
+        P.apply(&q, e.value);
+        FlightReplay rr;
+        if (!ReplayFlight(log, q, &rr, error)) return false;
+        const double c = cost(rr);
+        if (c < c_now) {
+          d.extended = q;
+          c_now = c;
+        } else {
+          d.notes.push_back(P.id + " = " + Fmt(e.value) + " " + P.unit + " is not written to the extended plant: with it the replay is worse over the six axes (sum of RSS / nominal RSS " + Fmt(c_now) + " -> " + Fmt(c) + ")");
+        }
+      }
+  }
   if (!ReplayFlight(log, d.extended, &d.after, error)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
   HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);
