@@ -137,7 +137,7 @@ Pair FlyPair(const std::string& scenario, const std::string& sim_extra, const st
   const std::string d = std::to_string(domain);
   Pair p;
   std::thread sim([&] {
-    p.sim = test::RunTool("float-sim", "sitl " + scenario + " --short --domain " + d + " --wait 25 --model " + model +
+    p.sim = test::RunTool("float-sim", "sitl " + scenario + " --short --domain " + d + " --wait 25 --landing-s 15 --model " + model +
                                            " --params " + params + " --json " + dir.file("sitl.json") + " " + sim_extra);
   });
   std::thread rt([&] {
@@ -180,8 +180,8 @@ void PrintTiming(const Pair& p) {
     std::printf("sitl odometry_to_actuator_ms %s\n", p.sim_json["odometry_to_actuator_ms"].dump().c_str());
 }
 
-// A normal flight: float-sim sitl plays on past the scenario's end, so the runtime lands on
-// odometry and disarms; no failsafe fires, and the simulator saw the disarm.
+// A normal flight: float-sim sitl plays on past the scenario's end (--landing-s), so the runtime
+// lands on odometry and disarms; no failsafe fires, and the simulator saw the disarm.
 void ExpectLandedWithoutFailsafe(const Pair& p) {
   ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out;
   EXPECT_EQ(p.rt_json["status"], "success") << p.runtime.out;

@@ -28,7 +28,7 @@ struct SitlArgs {
   std::string scenario, controller = "proposed", json, px4 = "v1.16";
   int domain = -1;
   std::vector<std::string> faults;
-  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1, landing_s = 15;
+  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1, landing_s = 0;
 };
 
 int Sitl(const SitlArgs& a) {
@@ -109,7 +109,9 @@ void AddSitl(CLI::App& app, int* status) {
                 "simulated estimator latency, ms (default: float-sim run's minus the real part of the delay: half the odometry period + 0.5 ms transport)");
   c->add_option("--duration", a->duration_s, "end the flight after S s (default: the scenario's end)");
   c->add_option("--landing-s", a->landing_s,
-                "after the scenario's end (the metrics are complete) keep playing PX4 and the vehicle until the runtime disarms, at most this long, s")
+                "after the scenario's end (the metrics are complete) keep playing PX4 and the vehicle until the runtime "
+                "has landed and disarmed, at most this long, s (0: exit at the scenario's end; the runtime then lands "
+                "blind on its odometry-stale failsafe)")
       ->capture_default_str();
   c->add_option("--controller,-c", a->controller, "controller name for the JSON (the runtime flies its own)")->capture_default_str();
   AddFlightSetupOptions(c, &a->setup);

@@ -53,7 +53,9 @@ struct SitlOptions {
   double wait_s = 30;        // a runtime must arm and command within this, else an error
   double duration_s = -1;    // < 0: the scenario's duration
   double offboard_loss_s = 1.0;  // PX4 COM_OF_LOSS_T
-  double landing_s = 15;         // after the scenario's end: keep playing until the runtime disarms
+  // After the scenario's end keep playing until the runtime disarms, at most this long (0: exit
+  // at the scenario's end, as DESIGN.md says float-sim sitl does).
+  double landing_s = 0;
   uint64_t seed = 1;
   EstimatorParams estimator;
   std::optional<PlantParams> plant;  // plant file (--plant); empty: the nominal plant
