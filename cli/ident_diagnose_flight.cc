@@ -58,12 +58,31 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
   cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the flight")->capture_default_str();
   cmd->add_option("--min-force", a->opt.min_force_n, "smallest effect worth a finding on a force axis, N RMS")->capture_default_str();
   cmd->add_option("--min-torque", a->opt.min_torque_nm, "smallest effect worth a finding on a torque axis, N*m RMS")->capture_default_str();
+  cmd->add_option("--smooth-hz", a->opt.smooth_hz,
+                  "bandwidth of the wrench comparison, Hz: measured and predicted wrench through the same\n"
+                  "zero-phase Gaussian low-pass (-3 dB here), against the noise of differentiated estimator\n"
+                  "velocities and rates; 0: none")
+      ->capture_default_str();
+  cmd->add_option("--state-latency-s", a->opt.state_latency_s,
+                  "how late the logged state is (estimator or motion-capture latency, s); default: the\n"
+                  "log's '# state latency S s' comment (float-sim run --log-state estimate writes it), else 0.\n"
+                  "A latency left out shows as a lag of every actuator");
   cmd->callback([a, status]() {
     const std::string c = "diagnose-flight";
     std::string err, text;
     CsvTable log;
     if (!ReadWholeFile(a->log, &text, &err) || !ParseCsv(text, a->log, report::FlightColumnSpec, &log, &err)) {
       *status = Fail(c, err);
+      return;
+    }
+    if (a->opt.state_latency_s == 0) {  // the log says how late its state is
+      for (const auto& cm : log.comments) {
+        const size_t at = cm.find("state latency ");
+        if (at != std::string::npos) a->opt.state_latency_s = std::strtod(cm.c_str() + at + 14, nullptr);
+      }
+    }
+    if (!(a->opt.state_latency_s >= 0 && a->opt.state_latency_s < 1)) {
+      *status = Fail(c, "the state latency must be 0 to 1 s");
       return;
     }
     // Truth-only columns are dropped before anything reads the log.

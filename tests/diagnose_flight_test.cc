@@ -71,11 +71,21 @@ const Inputs& Load() {
   return in;
 }
 
+// The logged state: what a vehicle logs (the estimator's output: latency and noise), or with
+// FLOAT_DIAGNOSE_FLIGHT_STATE=truth the simulator's exact state (for comparison).
+sim::LogState LogState() {
+  const char* s = std::getenv("FLOAT_DIAGNOSE_FLIGHT_STATE");
+  sim::LogState ls = sim::LogState::kEstimate;
+  if (s && !sim::ParseLogState(s, &ls)) ADD_FAILURE() << "FLOAT_DIAGNOSE_FLIGHT_STATE=" << s;
+  return ls;
+}
+
 CsvTable Fly(const std::string& scenario, const std::function<void(sim::PlantParams*)>& effect, uint64_t seed) {
   const Inputs& in = Load();
   sim::FlightOptions fo;
   fo.seed = seed;
   fo.log_timing = false;
+  fo.log_state = LogState();
   fo.plant = in.nominal;
   if (effect) effect(&*fo.plant);
   return test::FlyShort(scenario, "proposed", in.model, in.params, fo).log;
@@ -90,10 +100,18 @@ CsvTable WithoutTruthColumns(CsvTable t) {
   return t;
 }
 
+// The options a user gives for the log: an estimate-state log is the estimator's latency late
+// (float-sim writes it in a comment; a vehicle's estimator documents it).
+FlightDiagnoseOptions OptionsFor() {
+  FlightDiagnoseOptions o;
+  o.state_latency_s = LogState() == sim::LogState::kEstimate ? sim::EstimatorParams{}.latency_s : 0.0;
+  return o;
+}
+
 FlightDiagnosis Diagnose(const CsvTable& log) {
   FlightDiagnosis d;
   std::string err;
-  EXPECT_TRUE(DiagnoseFlight(log, Load().nominal, FlightDiagnoseOptions{}, &d, &err)) << err;
+  EXPECT_TRUE(DiagnoseFlight(log, Load().nominal, OptionsFor(), &d, &err)) << err;
   return d;
 }
 

@@ -12,7 +12,14 @@ struct RunArgs {
   FlightSetupArgs setup;
   std::string scenario, controller = "proposed", json, log;
   bool no_timing = false;
+  std::string log_state = "truth";
 };
+
+std::string LatencyText(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", s);
+  return b;
+}
 
 int Run(const RunArgs& a) {
   const std::string cmd = "run";
@@ -26,6 +33,8 @@ int Run(const RunArgs& a) {
   sim::FlightOptions fo = su.flight;
   fo.log = !a.log.empty();
   fo.log_timing = !a.no_timing;
+  if (!sim::ParseLogState(a.log_state, &fo.log_state))
+    return Fail(cmd, "--log-state: '" + a.log_state + "' is neither 'truth' nor 'estimate'");
   sim::FlightResult r;
   if (!sim::RunFlight(sc, kind, su.params, su.model, fo, &r, &error)) return Fail(cmd, error);
   std::printf("%s with %s (allocator %s): %s\n", r.scenario.c_str(), r.controller.c_str(),
@@ -41,7 +50,11 @@ int Run(const RunArgs& a) {
             ", allocator " + r.allocator + ", seed " + std::to_string(a.setup.seed),
         "model " + su.model_path + ", vehicle " + su.params_path +
             (su.plant_path.empty() ? std::string() : ", plant " + su.plant_path),
-        "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; truth state (not the estimate)"};
+        "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; " +
+            std::string(fo.log_state == sim::LogState::kEstimate
+                            ? "estimated state (what the controller used: state latency " +
+                                  LatencyText(fo.estimator.latency_s) + " s, noise), heights from it"
+                            : "truth state (not the estimate)")};
     if (!WriteFileAtomically(a.log, FormatCsv(r.log, comments), &error)) return Fail(cmd, error);
   }
   if (!a.json.empty() && !WriteFileAtomically(a.json, sim::FlightResultJson(r, sc), &error))
@@ -66,6 +79,12 @@ void AddRun(CLI::App& app, int* status) {
   AddFlightSetupOptions(c, &a->setup);
   c->add_option("--json", a->json, "write the run's metrics as JSON (DESIGN.md contract)");
   c->add_option("--log", a->log, "write the flight log CSV");
+  c->add_option("--log-state", a->log_state,
+                 "whose state the log's x..wz columns (and h_upper, h_lower) hold: 'truth' (the\n"
+                 "plant's, exact) or 'estimate' (what the controller used, as a vehicle logs it:\n"
+                 "the estimator's output, 10 ms late, noise 0.5 mm, 4 mm/s, 0.1 deg, 0.005 rad/s).\n"
+                 "wt_*, act_*, payload_kg, vbat and the metrics are the truth's either way")
+      ->capture_default_str();
   c->add_flag("--no-timing", a->no_timing,
               "leave the wall-clock solve_us column out of the log (byte-identical logs)");
   c->callback([a, status] { *status = Run(*a); });

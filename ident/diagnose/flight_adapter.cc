@@ -33,6 +33,7 @@ struct Param {
   Eigen::VectorXd x;  // the named variable (evidence, cause key)
   std::function<void(sim::PlantParams*, double)> apply;
   bool nonlinear = false;  // S is a secant: the size is refined on the replay (RefineNonlinear)
+  bool smoothed = false;   // S already went through the replay's low-pass
 };
 
 // GE table nodes (h/R) an extension writes.
@@ -53,6 +54,7 @@ void ToTable(sim::GroundEffectParams* g) {
 Eigen::VectorXd Col(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()); }
 
 std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, const FlightReplay& r, std::string* error) {
+  const double hz = r.smooth_hz;
   std::vector<Param> ps;
   const int n = r.n;
   auto zero = [&] { return Eigen::MatrixXd::Zero(n, 6).eval(); };
@@ -274,7 +276,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     const double d = *tau_of(&q, acts[0]);
     apply(&q, d);
     FlightReplay r2;
-    if (!ReplayFlight(log, q, &r2, error)) return {};
+    if (!ReplayFlight(log, q, &r2, error, hz)) return {};
     const bool motor = acts[0] < 2;
     Param l;
     l.id = lg.id;
@@ -294,6 +296,7 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     l.x /= static_cast<double>(acts.size());
     l.apply = apply;
     l.nonlinear = true;
+    l.smoothed = true;  // a difference of two (low-passed) replays
     ps.push_back(l);
   }
   // Conditions without a plant key: the residual drifts with time or follows the battery.
@@ -318,6 +321,9 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
       ps.push_back(g);
     }
   }
+  // Every sensitivity through the low-pass the measured and predicted wrench went through.
+  for (Param& P : ps)
+    if (!P.smoothed) SmoothRows(&P.S, r.t, hz);
   return ps;
 }
 
@@ -400,7 +406,7 @@ bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const F
     sim::PlantParams q = plant;
     for (int f : nl) ps[fparam[f]].apply(&q, cv[f]);
     FlightReplay rr;
-    if (!ReplayFlight(log, q, &rr, error)) return false;
+    if (!ReplayFlight(log, q, &rr, error, r.smooth_hz)) return false;
     out->resize(nt);
     for (int i = 0; i < nt; ++i) (*out)[i] = rr.predicted(train[i], ax) - r.predicted(train[i], ax);
     return true;
@@ -440,6 +446,34 @@ bool RefineNonlinear(const CsvTable& log, const sim::PlantParams& plant, const F
   return true;
 }
 
+// Covariance of least-squares coefficients (X, residual e) from the residual's own
+// autocorrelation (Newey-West: the score's autocovariances up to lag L, Bartlett weights),
+// not white noise: the low-pass correlates neighbouring rows, differentiated estimator noise
+// anti-correlates them, and a model error is correlated over seconds. L: the first lag at
+// which the residual's autocorrelation is within its noise (2/sqrt(n)), at least the low-pass
+// kernel's width (8 sigma), at most n/4.
+Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
+  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+  const double ee = e.squaredNorm();
+  int L = static_cast<int>(std::ceil(8 * kernel_sigma_rows));
+  if (ee > 0) {
+    const double lim = 2.0 / std::sqrt(std::max(n, 1));
+    int l = 1;
+    for (; l < n / 4; ++l)
+      if (std::abs(e.head(n - l).dot(e.tail(n - l)) / ee) < lim) break;
+    L = std::max(L, l);
+  }
+  L = std::clamp(L, 0, std::max(n / 4, 0));
+  const Eigen::MatrixXd Xe = X.array().colwise() * e.array();
+  Eigen::MatrixXd S = Xe.transpose() * Xe;
+  for (int l = 1; l <= L; ++l) {
+    const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
+    S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
+  }
+  const Eigen::MatrixXd B = (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
+  return B * S * B * (static_cast<double>(n) / std::max(n - p, 1));
+}
+
 // The ground-effect shapes of one rotor are one effect (seen on several axes, or in other shapes).
 std::string EffectGroup(const std::string& id) {
   return id.rfind("ground_effect:", 0) == 0 ? id.substr(0, id.rfind(':')) : id;
@@ -453,7 +487,8 @@ std::string EffectGroup(const std::string& id) {
 // error has no torque, one rotor's gain has a yaw torque: Tz tells them apart even where Fz
 // cannot. What survives stays ambiguous, with the manoeuvre that would separate it.
 void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& train, const std::map<std::string, Eigen::VectorXd> contrib[6],
-                       const Eigen::VectorXd resid_after[6], const FlightDiagnoseOptions& opt, FlightDiagnosis* d) {
+                       const Eigen::VectorXd resid_after[6], const FlightDiagnoseOptions& opt, double kernel_sigma_rows,
+                       FlightDiagnosis* d) {
   const int nt = static_cast<int>(train.size());
   auto find = [&](const std::string& id) -> const Param* {
     for (const Param& P : ps)
@@ -530,10 +565,7 @@ void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& tra
       const double sn = S.squaredNorm();
       const double v = sn > 0 ? S.dot(y[a]) / sn : 0.0;
       const Eigen::VectorXd e = y[a] - v * S;
-      double rho = 0;
-      for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
-      rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
-      ff.se = sn > 0 ? std::sqrt(e.squaredNorm() / std::max(nt - 1, 1) * (1 + rho) / (1 - rho) / sn) : 0.0;
+      ff.se = sn > 0 ? std::sqrt(std::max(HacCovariance(S, e, kernel_sigma_rows)(0, 0), 0.0)) : 0.0;
       ff.value = v;
       note += " the finding is " + P.id;
     }
@@ -554,11 +586,13 @@ void ResolveAcrossAxes(const std::vector<Param>& ps, const std::vector<int>& tra
 
 }  // namespace
 
-bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
+bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
                     FlightDiagnosis* out, std::string* error) {
   FlightDiagnosis& d = *out;
   d = FlightDiagnosis{};
-  if (!ReplayFlight(log, plant, &d.before, error)) return false;
+  if (!CheckFlightLog(log_in, error)) return false;
+  const CsvTable log = AlignStateTime(log_in, opt.state_latency_s);
+  if (!ReplayFlight(log, plant, &d.before, error, opt.smooth_hz)) return false;
   const FlightReplay& r = d.before;
   const int n = r.n;
   d.heldout.resize(n);
@@ -566,8 +600,16 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
   for (int k = 0; k < n; ++k) d.heldout[k] = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s)) % 2 == 1;
   std::vector<bool> used(n);
   std::vector<int> train;
+  // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
+  // nor held out.
+  const double kernel_sigma = KernelSigmaRows(r.t, opt.smooth_hz);
+  const int edge = static_cast<int>(std::ceil(4 * kernel_sigma));
+  std::vector<bool> near_edge(n, false);
+  for (int k = 1; k < n; ++k)
+    if (d.heldout[k] != d.heldout[k - 1])
+      for (int j = std::max(0, k - edge); j < std::min(n, k + edge); ++j) near_edge[j] = true;
   for (int k = 0; k < n; ++k) {
-    used[k] = r.t[k] - t0 >= opt.warmup_s;
+    used[k] = r.t[k] - t0 >= opt.warmup_s && !near_edge[k];
     if (!used[k]) d.heldout[k] = false;
     if (used[k] && !d.heldout[k]) train.push_back(k);
   }
@@ -648,8 +690,8 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     if (!Diagnose(pb, eo, &dg, error)) return false;
     for (const auto& n2 : dg.notes) d.notes.push_back(std::string(kAxis[ax]) + ": " + n2);
     if (dg.findings.empty()) continue;
-    // Standard errors from the joint fit of the accepted columns, with the residuals' lag-1
-    // autocorrelation widening them (n_eff = n (1 - rho) / (1 + rho)).
+    // Standard errors from the joint fit of the accepted columns and the residual's own
+    // autocorrelation (HacCovariance).
     Eigen::MatrixXd X(nt, dg.findings.size());
     std::vector<int> fparam;
     for (size_t f = 0; f < dg.findings.size(); ++f) {
@@ -664,11 +706,7 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     const Eigen::VectorXd b = SolveLeastSquares(X, z);
     for (size_t f = 0; f < fparam.size(); ++f) beta[static_cast<int>(f)] = ps[fparam[f]].nonlinear ? beta[static_cast<int>(f)] + b[static_cast<int>(f)] : b[static_cast<int>(f)];
     const Eigen::VectorXd e = z - X * b;
-    double rho = 0;
-    for (int i = 1; i < nt; ++i) rho += e[i] * e[i - 1];
-    rho = e.squaredNorm() > 0 ? std::clamp(rho / e.squaredNorm(), 0.0, 0.99) : 0.0;
-    const double s2 = e.squaredNorm() / std::max(nt - static_cast<int>(beta.size()), 1) * (1 + rho) / (1 - rho);
-    const Eigen::MatrixXd cov = s2 * (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::MatrixXd cov = HacCovariance(X, e, kernel_sigma);
     for (size_t f = 0; f < dg.findings.size(); ++f) {
       const Param& P = ps[fparam[f]];
       if (std::abs(beta[static_cast<int>(f)]) > P.plausible) {
@@ -694,7 +732,7 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
     }
     resid_after[ax] = e;
   }
-  ResolveAcrossAxes(ps, train, contrib, resid_after, opt, &d);
+  ResolveAcrossAxes(ps, train, contrib, resid_after, opt, kernel_sigma, &d);
   for (const FlightFinding& ff : d.findings) {
     const Param* pp = nullptr;
     for (const Param& P : ps)
@@ -738,7 +776,7 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
         sim::PlantParams q = d.extended;
         P.apply(&q, e.value);
         FlightReplay rr;
-        if (!ReplayFlight(log, q, &rr, error)) return false;
+        if (!ReplayFlight(log, q, &rr, error, opt.smooth_hz)) return false;
         const double c = cost(rr);
         if (c < c_now) {
           d.extended = q;
@@ -748,7 +786,7 @@ bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const Fl
         }
       }
   }
-  if (!ReplayFlight(log, d.extended, &d.after, error)) return false;
+  if (!ReplayFlight(log, d.extended, &d.after, error, opt.smooth_hz)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
   HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);
   std::vector<bool> row_mask(log.rows(), false);

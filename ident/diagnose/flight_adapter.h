@@ -35,6 +35,15 @@ struct FlightDiagnoseOptions {
   double block_s = 1.0;         // held-out blocks
   double warmup_s = 0.3;        // first intervals left out: the replay's actuators start from the first command
   int horizon_rows = 20;        // short-horizon prediction (0.2 s at 100 Hz)
+  // The bandwidth of the wrench comparison (flight_replay.h): measured and predicted wrench
+  // and every sensitivity through the same zero-phase low-pass, -3 dB at smooth_hz. 5 Hz keeps
+  // the actuator lags' signatures (corners 1.6 to 8 Hz) and removes most of the noise that the
+  // differentiation of an estimator's velocities and rates adds (it rises with frequency).
+  double smooth_hz = 5.0;
+  // How late the logged state is (the estimator's or motion capture's latency, s): the state is
+  // moved onto the commands' time line before the replay (AlignStateTime). Left at 0 on a log
+  // whose state is late, the latency shows as a lag of every actuator.
+  double state_latency_s = 0;
 };
 
 struct FlightFinding {

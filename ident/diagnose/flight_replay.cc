@@ -112,7 +112,69 @@ bool CheckFlightLog(const CsvTable& log, std::string* error) {
   return Bind(log, &c, error);
 }
 
-bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* out, std::string* error) {
+double KernelSigmaRows(const std::vector<double>& t, double hz) {
+  if (!(hz > 0) || t.size() < 2) return 0;
+  const double dt = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  return std::sqrt(std::log(2.0)) / (2 * M_PI * hz * dt);
+}
+
+void SmoothRows(Eigen::MatrixXd* m, const std::vector<double>& t, double hz) {
+  const double sg = KernelSigmaRows(t, hz);
+  if (!(sg > 0)) return;
+  const int n = static_cast<int>(m->rows()), h = static_cast<int>(std::ceil(4 * sg));
+  std::vector<double> w(2 * h + 1);
+  for (int j = -h; j <= h; ++j) w[j + h] = std::exp(-0.5 * j * j / (sg * sg));
+  const Eigen::MatrixXd in = *m;
+  for (int k = 0; k < n; ++k) {
+    const int a = std::max(0, k - h), b = std::min(n - 1, k + h);
+    double ws = 0;
+    Eigen::RowVectorXd acc = Eigen::RowVectorXd::Zero(in.cols());
+    for (int i = a; i <= b; ++i) {
+      acc += w[i - k + h] * in.row(i);
+      ws += w[i - k + h];
+    }
+    m->row(k) = acc / ws;
+  }
+}
+
+CsvTable AlignStateTime(const CsvTable& log, double latency_s) {
+  const int ti = log.find("t");
+  if (!(latency_s > 0) || ti < 0 || log.rows() < 2) return log;
+  CsvTable out = log;
+  const std::vector<double>& t = log.cols[ti];
+  const size_t rows = log.rows();
+  size_t keep = 0;
+  while (keep < rows && t[keep] + latency_s <= t.back() + 1e-12) ++keep;
+  const char* state[] = {"x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz", "h_upper", "h_lower"};
+  for (const char* name : state) {
+    const int c = log.find(name);
+    if (c < 0) continue;
+    const std::vector<double>& v = log.cols[c];
+    std::vector<double>& o = out.cols[c];
+    size_t j = 0;
+    for (size_t k = 0; k < keep; ++k) {
+      const double tk = t[k] + latency_s;
+      while (j + 2 < rows && t[j + 1] <= tk) ++j;
+      const double f = std::clamp((tk - t[j]) / (t[j + 1] - t[j]), 0.0, 1.0);
+      o[k] = v[j] + f * (v[j + 1] - v[j]);
+    }
+  }
+  const int q0 = log.find("qw");
+  if (q0 >= 0 && log.find("qz") >= 0)
+    for (size_t k = 0; k < keep; ++k) {
+      double nn = 0;
+      for (const char* qn : {"qw", "qx", "qy", "qz"}) nn += std::pow(out.cols[log.find(qn)][k], 2);
+      nn = std::sqrt(nn);
+      if (nn > 0)
+        for (const char* qn : {"qw", "qx", "qy", "qz"}) out.cols[log.find(qn)][k] /= nn;
+    }
+  for (auto& c : out.cols) c.resize(keep);
+  if (out.line_of_row.size() > keep) out.line_of_row.resize(keep);
+  return out;
+}
+
+bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* out, std::string* error,
+                  double smooth_hz) {
   Cols c;
   if (!Bind(log, &c, error)) return false;
   {
@@ -209,6 +271,9 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
     r.vbat.push_back(vb);
     r.speed.push_back(vm.norm());
   }
+  r.smooth_hz = smooth_hz;
+  SmoothRows(&r.measured, r.t, smooth_hz);
+  SmoothRows(&r.predicted, r.t, smooth_hz);
   r.residual = r.measured - r.predicted;
   return true;
 }

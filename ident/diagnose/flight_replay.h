@@ -12,6 +12,15 @@
 // the plant's aerodynamic wrench (actuators integrated at 1 kHz, thrust gains from battery,
 // rotor gain and ground effect at the logged heights, torque about the offset CoM) plus drag
 // at the mid-interval airspeed. Residual = measured - predicted, per axis Fx Fy Fz Tx Ty Tz.
+//
+// A vehicle logs its estimator's state: late by the estimator's latency and noisy. The
+// velocity and rate differences over one 10 ms interval amplify that noise (4 mm/s of velocity
+// noise is 0.8 N of force noise per interval on this vehicle, rising with frequency), and the
+// controller's commands react to the same noise. With smooth_hz > 0 the measured and the
+// predicted wrench both pass the same zero-phase Gaussian low-pass (-3 dB at smooth_hz): the
+// smoothing derivative of the measured motion, and the prediction attenuated alike, so neither
+// lags the other; every sensitivity a diagnosis builds from the replay gets the same filter
+// (SmoothRows). AlignStateTime moves the logged state onto the commands' time line.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -33,11 +42,26 @@ struct FlightReplay {
   Eigen::MatrixXd act_rate;       // n x 6: command rate of change (per s, deg/s for surfaces)
   std::vector<double> h_over_r[2], ge_nominal[2], vbat, speed;
   Eigen::MatrixXd sigma;          // n x 6 logged L1 estimate (NaN when the log has none)
+  double smooth_hz = 0;           // the low-pass measured and predicted went through (0: none)
 };
+
+// The zero-phase Gaussian low-pass with its -3 dB point at hz, over the rows of m (each column
+// a series sampled at the times t, nearly uniform); near the ends the kernel is renormalised
+// over the rows there are. hz <= 0: no change. Its standard deviation in rows is
+// KernelSigmaRows (sqrt(ln 2) / (2 pi hz dt)).
+void SmoothRows(Eigen::MatrixXd* m, const std::vector<double>& t, double hz);
+double KernelSigmaRows(const std::vector<double>& t, double hz);
+
+// The log with its state columns (x y z, vx vy vz, qw..qz, wx wy wz and the heights h_upper,
+// h_lower, derived from the state) moved earlier by latency_s: row k then holds the state
+// logged at t_k + latency_s (linear interpolation; the quaternion renormalised), the state the
+// vehicle had at t_k when the estimator is latency_s late. Rows past the last state are dropped.
+CsvTable AlignStateTime(const CsvTable& log, double latency_s);
 
 // The columns a replay needs; the error names what is missing.
 bool CheckFlightLog(const CsvTable& log, std::string* error);
-bool ReplayFlight(const CsvTable& log, const sim::PlantParams& plant, FlightReplay* out, std::string* error);
+bool ReplayFlight(const CsvTable& log, const sim::PlantParams& plant, FlightReplay* out, std::string* error,
+                  double smooth_hz = 0);
 
 // Short-horizon prediction: from each logged state (every `stride` rows) integrate the plant
 // with the logged commands for `horizon` rows and compare with the logged position; RMS of the

@@ -20,6 +20,13 @@ AllocatorFactory DefaultAllocatorFactory(const std::string& nonlinear_backend) {
   };
 }
 
+bool ParseLogState(const std::string& name, LogState* out) {
+  if (name == "truth") *out = LogState::kTruth;
+  else if (name == "estimate") *out = LogState::kEstimate;
+  else return false;
+  return true;
+}
+
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
@@ -233,18 +240,22 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
     tr.aux_drawer.push_back(drawer_ch >= 0 ? aux_vals[drawer_ch] : 0.0);
 
     if (opt.log) {
+      // The logged state: the truth, or the estimate the controller used at this step.
+      const bool est_state = opt.log_state == LogState::kEstimate;
+      const Vec3 lp = est_state ? xe.p : s.p, lv = est_state ? xe.v : s.v, lw = est_state ? xe.w : s.w;
+      const Quat lq = est_state ? Quat(xe.R) : s.q;
       log.Set(c_t, t);
       for (int i = 0; i < 3; ++i) {
-        log.Set(c_p + i, s.p[i]);
-        log.Set(c_v + i, s.v[i]);
-        log.Set(c_w + i, s.w[i]);
+        log.Set(c_p + i, lp[i]);
+        log.Set(c_v + i, lv[i]);
+        log.Set(c_w + i, lw[i]);
         log.Set(c_pr + i, ref.p[i]);
         log.Set(c_vr + i, ref.v[i]);
       }
-      log.Set(c_q, s.q.w());
-      log.Set(c_q + 1, s.q.x());
-      log.Set(c_q + 2, s.q.y());
-      log.Set(c_q + 3, s.q.z());
+      log.Set(c_q, lq.w());
+      log.Set(c_q + 1, lq.x());
+      log.Set(c_q + 2, lq.y());
+      log.Set(c_q + 3, lq.z());
       const Quat qr(ref.R);
       log.Set(c_qr, qr.w());
       log.Set(c_qr + 1, qr.x());
@@ -264,8 +275,8 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
       log.Set(c_it, co.alloc.iterations);
       if (c_us >= 0) log.Set(c_us, solve_us);
       log.Set(c_vb, plant.vbat());
-      log.Set(c_hu, plant.height_upper());
-      log.Set(c_hl, plant.height_lower());
+      log.Set(c_hu, est_state ? plant.RotorHeightAt(0, lp, lq) : plant.height_upper());
+      log.Set(c_hl, est_state ? plant.RotorHeightAt(1, lp, lq) : plant.height_lower());
       log.Set(c_pl, plant.payload_mass());
       for (size_t j = 0; j < c_aux.size(); ++j) log.Set(c_aux[j], aux_vals[j]);
     }

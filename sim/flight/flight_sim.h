@@ -4,12 +4,17 @@
 // for a given seed: the log is the same byte for byte, except the wall-clock solver time
 // column, which FlightOptions::log_timing turns off.
 //
-// Flight log (one row per control step; truth state, not the estimate): t; x y z; vx vy vz;
+// Flight log (one row per control step): t; x y z; vx vy vz;
 // qw qx qy qz; wx wy wz (body rates); x_ref y_ref z_ref, vx_ref vy_ref vz_ref, qw_ref ...;
 // wd_*, sigma_*, wc_*, wa_* (allocator-achieved), wt_* (true aero wrench) over
 // Fx Fy Fz Tx Ty Tz; u_eta1 ... u_delta2 (commands) and act_* (actuator positions);
 // alloc_status, ctrl_status (enum codes), alloc_iters, solve_us; vbat, h_upper, h_lower,
 // payload_kg, and the attachments' channels (tether_N, drawer_m, hook_N).
+// The state columns (x ... wz) and the rotor heights are the truth plant's by default
+// (LogState::kTruth), or what a vehicle logs (kEstimate): the estimator's output the controller
+// used at that step (EstimatorParams: delayed by its latency, with its noise), the heights
+// derived from that pose and the scene. The truth-only columns (wt_*, act_*, payload_kg), vbat
+// and the attachments' channels are the plant's either way, and so are the metrics.
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -29,11 +34,16 @@ using AllocatorFactory = std::function<std::unique_ptr<Allocator>(
 // The allocator the simulator uses by default (see flight_sim.cc).
 AllocatorFactory DefaultAllocatorFactory(const std::string& nonlinear_backend);
 
+enum class LogState { kTruth, kEstimate };
+// "truth" / "estimate"; false for anything else.
+bool ParseLogState(const std::string& name, LogState* out);
+
 struct FlightOptions {
   uint64_t seed = 1;
   double physics_hz = 1000.0;
   bool log = true;
   bool log_timing = true;  // solve_us column (wall time: the one non-deterministic column)
+  LogState log_state = LogState::kTruth;  // whose state the log's x ... wz columns hold
   // Allocator without its wall-clock deadline (iteration budget only), so that the flight
   // does not depend on the host's speed. Off: the deadline as on the drone (benchmarks).
   bool deterministic_allocator = true;

@@ -196,4 +196,9 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
   if (p_.battery_sag) UpdateBattery(dt);
 }
 
+double TruthPlant::RotorHeightAt(int rotor, const Vec3& p, const Quat& q) const {
+  const Vec3 r(0, 0, rotor == 0 ? p_.aero.z_upper_m : p_.aero.z_lower_m);
+  return HeightAboveSurface(p_.surfaces, p + q * r);
+}
+
 }  // namespace flt::sim

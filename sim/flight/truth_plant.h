@@ -157,6 +157,10 @@ class TruthPlant {
   double vbat() const { return vbat_; }
   double height_upper() const { return h_[0]; }
   double height_lower() const { return h_[1]; }
+  // Height of rotor i (0 upper, 1 lower) above the surface below it, m, for a pose the vehicle
+  // believes (an estimate): the scene and the rotor's nominal position in the body (the vehicle
+  // does not know its centre-of-mass offset). What a vehicle's log derives from its own state.
+  double RotorHeightAt(int rotor, const Vec3& p, const Quat& q) const;
   double payload_mass() const { return attached_ ? p_.payload.mass : 0.0; }
   const MassProperties& mass_properties() const { return mp_; }
 
