@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <map>
 
 #include "ident/diagnose/flight_adapter.h"
 #include "sim/plant/plant_file.h"
@@ -115,6 +116,14 @@ FlightDiagnosis Diagnose(const CsvTable& log) {
   return d;
 }
 
+// The held-out residual RMS on axis a of the clean flight (nominal plant) of a scenario and seed.
+double HeldoutFloor(const std::string& scenario, int seed, int a) {
+  static std::map<std::pair<std::string, int>, FlightDiagnosis> clean;
+  auto key = std::make_pair(scenario, seed);
+  if (!clean.count(key)) clean[key] = Diagnose(WithoutTruthColumns(Fly(scenario, nullptr, seed)));
+  return clean[key].heldout_rmse_before[a];
+}
+
 int Seeds() {
   const char* s = std::getenv("FLOAT_DIAGNOSE_FLIGHT_SEEDS");
   return s ? std::max(1, std::atoi(s)) : 2;
@@ -162,10 +171,17 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       ambiguous += hit->engine.ambiguous;
       if (!std::isnan(k.truth)) worst_rel = std::max(worst_rel, std::abs(hit->value - k.truth) / std::abs(k.truth));
       EXPECT_TRUE(size_ok) << k.name << ": " << hit->value << " +- " << hit->se << " vs " << k.truth;
+      // Held-out gain: the extension removes at least 3/4 of the residual's variance above the
+      // noise floor (the same RMS halving as without noise), the floor being the held-out
+      // residual of the clean flight of that scenario and seed (the estimator's noise through
+      // the low-pass; 0 on a truth-state log).
       const int a = AxisIndex(k.axis);
-      const bool g = d.heldout_rmse_after[a] < 0.5 * d.heldout_rmse_before[a];
+      const double floor = HeldoutFloor(k.scenario, s, a);
+      const double before2 = std::pow(d.heldout_rmse_before[a], 2), after2 = std::pow(d.heldout_rmse_after[a], 2);
+      const bool g = after2 < before2 && after2 - floor * floor <= 0.25 * (before2 - floor * floor);
       gain += g;
-      EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a];
+      EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a]
+                     << " (clean flight's " << floor << ")";
     }
     std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d (within 3 se %d, "
                 "worst size error %s), held-out gain %d/%d, marked ambiguous %d\n",

@@ -208,8 +208,13 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     m.plausible = 0.5 * p.body.mass;
     m.var = "accel_z";
     m.var_unit = "m/s^2";
+    // The measured force scales with the mass, m (a + g); a vehicle heavier by c needs c (a + g)
+    // more, so the nominal mass's measurement falls short by c (a + g) = c F / m. The column is
+    // the predicted force over the mass (the commands through the plant), not the measured
+    // acceleration: that carries the measurement's own noise (differentiated estimator
+    // velocities), which a regressor must not share with the residual.
     m.S = zero();
-    m.S.leftCols(3) = -r.accel_g_body;
+    m.S.leftCols(3) = -r.force_needed / p.body.mass;
     m.x = r.accel_g_body.col(2);
     m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(0.05, q->body.mass + c); };
     ps.push_back(m);
@@ -224,8 +229,8 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     m.var = "t";
     m.var_unit = "s";
     m.S = zero();
-    for (int k = 0; k < n; ++k)
-      if (r.t[k] >= te) m.S.row(k).head<3>() = -r.accel_g_body.row(k);
+    for (int k = 0; k < n; ++k)  // the predicted force over the mass, as for mass_kg
+      if (r.t[k] >= te) m.S.row(k).head<3>() = -r.force_needed.row(k) / p.body.mass;
     m.x = Col(r.t);
     m.plausible = p.body.mass;
     ps.push_back(m);

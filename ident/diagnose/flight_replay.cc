@@ -196,6 +196,7 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   r.rates.resize(n, 3);
   r.accel_g_body.resize(n, 3);
   r.aero_force.resize(n, 3);
+  r.force_needed.resize(n, 3);
   r.act_rate.resize(n, 6);
   r.sigma.resize(n, 6);
   Vec6 u0;
@@ -264,6 +265,7 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
     r.rates.row(k) = wm.transpose();
     r.accel_g_body.row(k) = ag.transpose();
     r.aero_force.row(k) = w.head<3>().transpose();
+    r.force_needed.row(k) = pred.head<3>().transpose();
     for (int i = 0; i < 6; ++i) {
       r.act_rate(k, i) = ((*c.u[i])[k + 1] - (*c.u[i])[k]) / dt;
       r.sigma(k, i) = c.sig[i] ? (*c.sig[i])[k] : std::numeric_limits<double>::quiet_NaN();

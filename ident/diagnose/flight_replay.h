@@ -39,6 +39,7 @@ struct FlightReplay {
   Eigen::MatrixXd rates;          // n x 3, rad/s (mid-interval)
   Eigen::MatrixXd accel_g_body;   // n x 3: R^T (a + g e_z), m/s^2
   Eigen::MatrixXd aero_force;     // n x 3: predicted aerodynamic force, N
+  Eigen::MatrixXd force_needed;   // n x 3: predicted force (aero + drag), N, not low-passed
   Eigen::MatrixXd act_rate;       // n x 6: command rate of change (per s, deg/s for surfaces)
   std::vector<double> h_over_r[2], ge_nominal[2], vbat, speed;
   Eigen::MatrixXd sigma;          // n x 6 logged L1 estimate (NaN when the log has none)
