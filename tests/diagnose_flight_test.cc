@@ -3,6 +3,9 @@
 // a careful engineer would care about, in the scenario where it shows; plus clean flights.
 // Required: the cause named (parameter, sign, size), a held-out gain, the same findings without
 // the simulator's truth-only columns, and no finding on clean flights.
+// The flights log what a vehicle logs, the estimator's state (float-sim run --log-state
+// estimate: 10 ms late, noisy), diagnosed with that latency; FLOAT_DIAGNOSE_FLIGHT_STATE=truth
+// flies the simulator's exact state instead (for comparison).
 // FLOAT_DIAGNOSE_FLIGHT_SEEDS=N (default 2) sets the seeds per kind; the rates are printed.
 #include <gtest/gtest.h>
 

@@ -271,6 +271,11 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     lags.push_back({std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]",
                     std::string(a < 2 ? "the motor of " : "the servo of ") + kAct[a], {a}});
   lags.push_back({"motor_tau_s[both]", "both motors (eta1 and eta2)", {0, 1}});
+  // ... and each pair of servos of one kind (the upper and lower surface along one axis: the
+  // same servo type, commanded together in a pitch or roll manoeuvre, where one axis's force
+  // cannot tell them apart and a single servo's lag fitted there takes both).
+  lags.push_back({"servo_tau_s[theta]", "both theta servos (theta1 and theta2)", {2, 3}});
+  lags.push_back({"servo_tau_s[delta]", "both delta servos (delta1 and delta2)", {4, 5}});
   for (const Lag& lg : lags) {
     auto tau_of = [](sim::PlantParams* q, int a) { return a < 2 ? &q->motor_tau_s[a] : &q->servo_tau_s[a - 2]; };
     const std::vector<int> acts = lg.acts;
@@ -289,11 +294,12 @@ std::vector<Param> BuildParams(const CsvTable& log, const sim::PlantParams& p, c
     l.law = motor ? std::string("T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (") +
                         (acts.size() > 1 ? "eta1 and eta2" : kAct[acts[0]]) + ")"
                   : std::string("d(s) = d_cmd(s) / (1 + (tau + c) s), first-order lag of the commanded deflection (") +
-                        kAct[acts[0]] + ")";
+                        (acts.size() > 1 ? std::string(kAct[acts[0]]) + " and " + kAct[acts[1]] : std::string(kAct[acts[0]])) + ")";
     l.unit = "s";
     l.keys = {motor ? "motor_tau_s" : "servo_tau_s"};
     l.plausible = 0.3;
-    l.var = acts.size() > 1 ? std::string("rate_u_eta_mean") : std::string("rate_u_") + kAct[acts[0]];
+    l.var = acts.size() > 1 ? std::string(motor ? "rate_u_eta_mean" : acts[0] == 2 ? "rate_u_theta_mean" : "rate_u_delta_mean")
+                            : std::string("rate_u_") + kAct[acts[0]];
     l.var_unit = motor ? "1/s" : "deg/s";
     l.S = (r2.predicted - r.predicted) / d;
     l.x = r.act_rate.col(acts[0]);

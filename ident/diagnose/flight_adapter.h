@@ -11,14 +11,19 @@
 //                      c times the Cheeseman-Bennett increment; written as a table law
 //   drag               linear -c v_j and quadratic -c |v_j| v_j in body airspeed; angular -c w_j
 //   cg_offset_m        torque -c e_j x F of a centre-of-mass offset along body axis j
-//   mass_kg            the measured force scales with the mass (residual -c (a + g))
-//   motor_tau_s, servo_tau_s   actuator lag (finite-difference sensitivity of the replay)
+//   mass_kg            the measured force scales with the mass (residual -c (a + g), the column
+//                      -F_predicted / m: never the measured acceleration, which shares the
+//                      residual's measurement noise)
+//   motor_tau_s, servo_tau_s   actuator lag (finite-difference sensitivity of the replay), per
+//                      actuator, both motors, both theta servos, both delta servos
 //   time, vbat         conditions without a plant key (a drift; the battery model)
 // Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
 // of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
 // any channel a "# roles:" comment marks as a response) are never causes.
 // Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
-// flight appears in both). No finding has an intercept to hide behind: the base is empty.
+// flight appears in both; rows within the low-pass kernel of a block edge in neither). No
+// finding has an intercept to hide behind: the base is empty. Standard errors: the joint fit's
+// covariance from the residual's own autocorrelation (Newey-West), not white noise.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
