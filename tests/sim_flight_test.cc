@@ -130,6 +130,53 @@ TEST(FlightSim, LogHasTheDocumentedColumns) {
   for (size_t i = 0; i < t.size(); ++i) EXPECT_EQ(m[i] > 0, t[i] > 3.0 + 1e-9) << t[i];
 }
 
+// --log-state estimate: the same flight (the controller sees the estimate either way), its state
+// columns the estimator's output: the truth one physics-latency late (10 ms = one control row)
+// plus its noise; everything else, the truth-only columns included, unchanged.
+TEST(FlightSim, EstimateStateLogIsTheEstimatorsOutputOfTheSameFlight) {
+  ModelFile model;
+  VehicleParams params;
+  std::string err;
+  ASSERT_TRUE(test::LoadSimTestInputs(&model, &params, &err)) << err;
+  FlightOptions fo;
+  fo.seed = 3;
+  fo.log_timing = false;
+  const FlightResult truth = test::FlyShort("8-shape", "proposed", model, params, fo);
+  fo.log_state = LogState::kEstimate;
+  const FlightResult est = test::FlyShort("8-shape", "proposed", model, params, fo);
+  ASSERT_EQ(truth.log.names, est.log.names);
+  ASSERT_EQ(truth.log.rows(), est.log.rows());
+  for (const char* c : {"u_eta1", "u_theta2", "wt_Fz", "act_delta1", "sigma_Fx", "vbat"})
+    EXPECT_EQ(truth.log.col(c), est.log.col(c)) << c;
+  EXPECT_EQ(truth.metrics, est.metrics);
+  const EstimatorParams ep;
+  const int lag = static_cast<int>(std::lround(ep.latency_s * params.control_rate_hz));
+  ASSERT_EQ(lag, 1);
+  // Row k of the estimate against the truth's row k - 1: the differences are the noise (zero
+  // mean, its standard deviation), per state channel.
+  auto check = [&](const char* c, double sd) {
+    const auto &a = est.log.col(c), &b = truth.log.col(c);
+    double s = 0, s2 = 0;
+    const size_t n = a.size() - lag;
+    for (size_t k = lag; k < a.size(); ++k) s += a[k] - b[k - lag], s2 += std::pow(a[k] - b[k - lag], 2);
+    const double mean = s / n, rms = std::sqrt(s2 / n);
+    EXPECT_NEAR(rms, sd, 0.1 * sd) << c;
+    EXPECT_LT(std::abs(mean), 5 * sd / std::sqrt(static_cast<double>(n))) << c;
+  };
+  check("x", ep.pos_noise_m);
+  check("vz", ep.vel_noise_mps);
+  check("wy", ep.gyro_noise_rps);
+  // The heights derive from the estimated pose (from row 1: the truth plant computes its heights
+  // in its first step, so the truth log's first row has 0).
+  double dh = 0;
+  for (size_t k = 1; k < est.log.rows(); ++k) dh = std::max(dh, std::abs(est.log.col("h_lower")[k] - truth.log.col("h_lower")[k]));
+  EXPECT_GT(dh, 0.0);
+  EXPECT_LT(dh, 0.05);
+  LogState ls;
+  EXPECT_TRUE(ParseLogState("estimate", &ls) && ls == LogState::kEstimate);
+  EXPECT_FALSE(ParseLogState("estimated", &ls));
+}
+
 TEST(FlightSim, HoverHoldsWithEveryEffectOffAndNoNoise) {
   // The truth still differs from the identified model (polynomial fit of FloatAero), so
   // the nominal hover has an offset; L1 removes it. Bound: sensor-free, the proposed
