@@ -59,6 +59,8 @@ std::map<std::string, double> LogMetrics(const CsvTable& log, const sim::Scenari
 }  // namespace
 
 bool FlightIdentityFromLog(const CsvTable& log, FlightIdentity* id) {
+  for (const auto& c : log.comments)
+    if (c.find("units:") != std::string::npos && c.find("estimated state") != std::string::npos) id->estimate_state = true;
   for (const auto& c : log.comments) {
     if (c.find("float-sim flight log:") == std::string::npos) continue;
     id->scenario = After(c, "scenario ");
@@ -91,6 +93,7 @@ bool FlyAgain(const CsvTable& log, const FlightIdentity& id, const ModelFile& mo
   sim::FlightOptions fo;
   fo.seed = id.seed;
   fo.log_timing = false;
+  fo.log_state = id.estimate_state ? sim::LogState::kEstimate : sim::LogState::kTruth;
   fo.plant = nominal;
   if (!sim::RunFlight(sc, kind, params, model, fo, &rb, error)) return false;
   fo.plant = extended;
