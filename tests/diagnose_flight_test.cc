@@ -9,6 +9,7 @@
 // FLOAT_DIAGNOSE_FLIGHT_SEEDS=N (default 2) sets the seeds per kind; the rates are printed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <map>
 
@@ -150,6 +151,7 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
   for (const Kind& k : Kinds()) {
     int named = 0, signed_ok = 0, sized = 0, gain = 0, within_se = 0, ambiguous = 0;
     double worst_rel = 0;
+    std::vector<double> z_scores;  // |size - truth| / se: about 0.67 median if the se is honest
     for (int s = 1; s <= seeds; ++s) {
       const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(k.scenario, k.effect, s)));
       const FlightFinding* hit = nullptr;
@@ -173,6 +175,7 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       within_se += !std::isnan(k.truth) && std::abs(hit->value - k.truth) <= 3 * hit->se;
       ambiguous += hit->engine.ambiguous;
       if (!std::isnan(k.truth)) worst_rel = std::max(worst_rel, std::abs(hit->value - k.truth) / std::abs(k.truth));
+      if (!std::isnan(k.truth) && hit->se > 0) z_scores.push_back(std::abs(hit->value - k.truth) / hit->se);
       EXPECT_TRUE(size_ok) << k.name << ": " << hit->value << " +- " << hit->se << " vs " << k.truth;
       // Held-out gain: the extension removes at least 3/4 of the residual's variance above the
       // noise floor (the same RMS halving as without noise), the floor being the held-out
@@ -186,9 +189,13 @@ TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
       EXPECT_TRUE(g) << k.name << ": held-out " << d.heldout_rmse_before[a] << " -> " << d.heldout_rmse_after[a]
                      << " (clean flight's " << floor << ")";
     }
-    std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d (within 3 se %d, "
+    std::sort(z_scores.begin(), z_scores.end());
+    const std::string zs = z_scores.empty() ? std::string("n/a")
+                                            : std::to_string(z_scores[z_scores.size() / 2]).substr(0, 4) + " median, " +
+                                                  std::to_string(z_scores.back()).substr(0, 4) + " max";
+    std::printf("[rates] %-60s named %d/%d, right sign %d/%d, size within uncertainty %d/%d (within 3 se %d, |error|/se %s, "
                 "worst size error %s), held-out gain %d/%d, marked ambiguous %d\n",
-                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, within_se,
+                k.name.c_str(), named, seeds, signed_ok, seeds, sized, seeds, within_se, zs.c_str(),
                 std::isnan(k.truth) ? "n/a: a law" : (std::to_string(100 * worst_rel).substr(0, 4) + "%").c_str(), gain, seeds, ambiguous);
   }
 }
