@@ -15,7 +15,7 @@
 //
 // A vehicle logs its estimator's state: late by the estimator's latency and noisy. The
 // velocity and rate differences over one 10 ms interval amplify that noise (4 mm/s of velocity
-// noise is 0.8 N of force noise per interval on this vehicle, rising with frequency), and the
+// noise is 1.0 N of force noise per interval on this 1.85 kg vehicle, rising with frequency), and the
 // controller's commands react to the same noise. With smooth_hz > 0 the measured and the
 // predicted wrench both pass the same zero-phase Gaussian low-pass (-3 dB at smooth_hz): the
 // smoothing derivative of the measured motion, and the prediction attenuated alike, so neither
