@@ -63,11 +63,11 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
                   "zero-phase Gaussian low-pass (-3 dB here), against the noise of differentiated estimator\n"
                   "velocities and rates; 0: none")
       ->capture_default_str();
-  cmd->add_option("--state-latency-s", a->opt.state_latency_s,
+  auto* latency_opt = cmd->add_option("--state-latency-s", a->opt.state_latency_s,
                   "how late the logged state is (estimator or motion-capture latency, s); default: the\n"
                   "log's '# state latency S s' comment (float-sim run --log-state estimate writes it), else 0.\n"
                   "A latency left out shows as a lag of every actuator");
-  cmd->callback([a, status]() {
+  cmd->callback([a, status, latency_opt]() {
     const std::string c = "diagnose-flight";
     std::string err, text;
     CsvTable log;
@@ -75,7 +75,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       *status = Fail(c, err);
       return;
     }
-    if (a->opt.state_latency_s == 0) {  // the log says how late its state is
+    if (latency_opt->count() == 0) {  // the log says how late its state is
       for (const auto& cm : log.comments) {
         const size_t at = cm.find("state latency ");
         if (at != std::string::npos) a->opt.state_latency_s = std::strtod(cm.c_str() + at + 14, nullptr);

@@ -146,6 +146,64 @@ int AxisIndex(const std::string& a) {
   return -1;
 }
 
+// The low-pass of the wrench comparison: -3 dB at its bandwidth, zero phase (a sinusoid keeps
+// its timing), a constant unchanged up to the ends; one matrix column per series.
+TEST(FlightReplay, LowPassIsZeroPhaseWithItsStatedBandwidth) {
+  const int n = 2000;
+  const double dt = 0.01, hz = 5.0;
+  std::vector<double> t(n);
+  Eigen::MatrixXd m(n, 3);
+  for (int k = 0; k < n; ++k) {
+    t[k] = k * dt;
+    m(k, 0) = std::sin(2 * M_PI * hz * t[k]);
+    m(k, 1) = std::sin(2 * M_PI * 0.5 * t[k]);
+    m(k, 2) = 3.0;
+  }
+  const Eigen::MatrixXd in = m;
+  SmoothRows(&m, t, hz);
+  double g = 0, g_slow = 0, shift = 0;
+  const int a = 200, b = n - 200;
+  for (int k = a; k < b; ++k) {
+    g += m(k, 0) * in(k, 0), g_slow += m(k, 1) * in(k, 1);
+    shift += m(k, 0) * std::cos(2 * M_PI * hz * t[k]);  // a delay would correlate with the cosine
+  }
+  const double half = 0.5 * (b - a);
+  EXPECT_NEAR(g / half, 1 / std::sqrt(2.0), 0.01);
+  EXPECT_NEAR(g_slow / half, 1.0, 0.01);
+  EXPECT_NEAR(shift / half, 0.0, 1e-3);
+  for (int k = 0; k < n; ++k) ASSERT_NEAR(m(k, 2), 3.0, 1e-12) << k;
+  EXPECT_NEAR(KernelSigmaRows(t, hz), std::sqrt(std::log(2.0)) / (2 * M_PI * hz * dt), 1e-9);
+}
+
+// The state moved onto the commands' time line: row k holds the state logged at t_k + latency;
+// the commands stay; the rows past the last state go.
+TEST(FlightReplay, StateAlignmentMovesTheStateEarlierByTheLatency) {
+  CsvTable log;
+  log.names = {"t", "x", "qw", "qx", "qy", "qz", "u_eta1"};
+  log.cols.assign(log.names.size(), {});
+  for (int k = 0; k < 50; ++k) {
+    const double tk = 0.01 * k;
+    log.cols[0].push_back(tk);
+    log.cols[1].push_back(2.0 * tk);
+    log.cols[2].push_back(1.0);
+    log.cols[3].push_back(0.01 * k);
+    log.cols[4].push_back(0.0);
+    log.cols[5].push_back(0.0);
+    log.cols[6].push_back(0.5 + tk);
+    log.line_of_row.push_back(k + 2);
+  }
+  const CsvTable a = AlignStateTime(log, 0.015);  // one and a half rows
+  ASSERT_EQ(a.rows(), 48u);                         // t_k + 0.015 <= 0.49
+  for (size_t k = 0; k < a.rows(); ++k) {
+    EXPECT_NEAR(a.col("x")[k], 2.0 * (0.01 * k + 0.015), 1e-12) << k;
+    EXPECT_EQ(a.col("u_eta1")[k], log.col("u_eta1")[k]);
+    EXPECT_EQ(a.col("t")[k], log.col("t")[k]);
+    const double nq = std::hypot(a.col("qw")[k], a.col("qx")[k]);
+    EXPECT_NEAR(nq, 1.0, 1e-12);
+  }
+  EXPECT_EQ(AlignStateTime(log, 0.0).rows(), log.rows());
+}
+
 TEST(DiagnoseFlight, HiddenEffectsAreNamedWithAHeldOutGain) {
   const int seeds = Seeds();
   for (const Kind& k : Kinds()) {
