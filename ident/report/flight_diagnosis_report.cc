@@ -1,5 +1,7 @@
 #include "ident/report/flight_diagnosis_report.h"
 
+#include <cstdio>
+
 #include "ident/report/html.h"
 #include "ident/report/plots.h"
 
@@ -65,7 +67,9 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
     p.series.push_back(Line("L1 sigma", d.before.t, ColOf(d.before.sigma, a), kGreen, 1.0));
     panels.push_back(p);
   }
-  page.Figure(PanelGrid(panels, 2, 1000, 260, ""), "Measured minus predicted wrench per body axis, before (blue) and after (red) the extension; the logged L1 estimate in green.");
+  char band[160];
+  std::snprintf(band, sizeof band, " Both wrenches through the same zero-phase low-pass, -3 dB at %.3g Hz (0: none).", d.before.smooth_hz);
+  page.Figure(PanelGrid(panels, 2, 1000, 260, ""), std::string("Measured minus predicted wrench per body axis, before (blue) and after (red) the extension; the logged L1 estimate in green.") + band);
   if (!d.findings.empty()) {
     page.Section("Residual against the named variable", "evidence");
     page.BeginGrid();
