@@ -120,13 +120,17 @@ FlightDiagnosis Diagnose(const CsvTable& log) {
   return d;
 }
 
-// The held-out residual RMS on axis a of the clean flight (nominal plant) of a scenario and seed.
-double HeldoutFloor(const std::string& scenario, int seed, int a) {
+// The diagnosis of the clean flight (nominal plant) of a scenario and seed, flown once for both
+// tests that need it.
+const FlightDiagnosis& CleanDiagnosis(const std::string& scenario, int seed) {
   static std::map<std::pair<std::string, int>, FlightDiagnosis> clean;
   auto key = std::make_pair(scenario, seed);
   if (!clean.count(key)) clean[key] = Diagnose(WithoutTruthColumns(Fly(scenario, nullptr, seed)));
-  return clean[key].heldout_rmse_before[a];
+  return clean[key];
 }
+
+// The held-out residual RMS on axis a of that clean flight: the noise floor.
+double HeldoutFloor(const std::string& scenario, int seed, int a) { return CleanDiagnosis(scenario, seed).heldout_rmse_before[a]; }
 
 int Seeds() {
   const char* s = std::getenv("FLOAT_DIAGNOSE_FLIGHT_SEEDS");
@@ -263,7 +267,7 @@ TEST(DiagnoseFlight, CleanFlightsShowNothing) {
   int false_findings = 0, flights = 0;
   for (const char* sc : {"8-shape", "table-overflight", "pitch-transition", "vertical-steps", "ground-steps"})
     for (int s = 1; s <= seeds; ++s) {
-      const FlightDiagnosis d = Diagnose(WithoutTruthColumns(Fly(sc, nullptr, s)));
+      const FlightDiagnosis& d = CleanDiagnosis(sc, s);
       ++flights;
       false_findings += !d.findings.empty();
       EXPECT_TRUE(d.findings.empty()) << sc << ", seed " << s << ": " << FormatFlightDiagnosis(d);
