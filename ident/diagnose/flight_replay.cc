@@ -124,16 +124,19 @@ void SmoothRows(Eigen::MatrixXd* m, const std::vector<double>& t, double hz) {
   const int n = static_cast<int>(m->rows()), h = static_cast<int>(std::ceil(4 * sg));
   std::vector<double> w(2 * h + 1);
   for (int j = -h; j <= h; ++j) w[j + h] = std::exp(-0.5 * j * j / (sg * sg));
-  const Eigen::MatrixXd in = *m;
+  std::vector<double> norm(n), in(n);
   for (int k = 0; k < n; ++k) {
     const int a = std::max(0, k - h), b = std::min(n - 1, k + h);
-    double ws = 0;
-    Eigen::RowVectorXd acc = Eigen::RowVectorXd::Zero(in.cols());
-    for (int i = a; i <= b; ++i) {
-      acc += w[i - k + h] * in.row(i);
-      ws += w[i - k + h];
+    for (int i = a; i <= b; ++i) norm[k] += w[i - k + h];
+  }
+  for (int c = 0; c < m->cols(); ++c) {
+    for (int k = 0; k < n; ++k) in[k] = (*m)(k, c);
+    for (int k = 0; k < n; ++k) {
+      const int a = std::max(0, k - h), b = std::min(n - 1, k + h);
+      double acc = 0;
+      for (int i = a; i <= b; ++i) acc += w[i - k + h] * in[i];
+      (*m)(k, c) = acc / norm[k];
     }
-    m->row(k) = acc / ws;
   }
 }
 
