@@ -166,10 +166,11 @@ TEST(FlightSim, EstimateStateLogIsTheEstimatorsOutputOfTheSameFlight) {
   check("x", ep.pos_noise_m);
   check("vz", ep.vel_noise_mps);
   check("wy", ep.gyro_noise_rps);
-  // The heights derive from the estimated pose (from row 1: the truth plant computes its heights
-  // in its first step, so the truth log's first row has 0).
+  // The heights derive from the estimated pose, from the first row on (the truth plant has its
+  // heights from the start, not only after its first step).
+  EXPECT_GT(truth.log.col("h_lower")[0], 0.5);
   double dh = 0;
-  for (size_t k = 1; k < est.log.rows(); ++k) dh = std::max(dh, std::abs(est.log.col("h_lower")[k] - truth.log.col("h_lower")[k]));
+  for (size_t k = 0; k < est.log.rows(); ++k) dh = std::max(dh, std::abs(est.log.col("h_lower")[k] - truth.log.col("h_lower")[k]));
   EXPECT_GT(dh, 0.0);
   EXPECT_LT(dh, 0.05);
   LogState ls;

@@ -92,6 +92,11 @@ static double Current(const BatteryParams& b, const std::array<UnitForces, 2>& u
   return power / std::max(v, 1.0);
 }
 
+// Rotor i's hub from the true centre of mass, body frame.
+Vec3 TruthPlant::RotorOffset(int i) const {
+  return Vec3(0, 0, i == 0 ? p_.aero.z_upper_m : p_.aero.z_lower_m) - p_.cg_offset;
+}
+
 void TruthPlant::Reset(const BodyState& s, const Vec6& u0) {
   s_ = s;
   u_act_ = u0;
@@ -99,6 +104,9 @@ void TruthPlant::Reset(const BodyState& s, const Vec6& u0) {
   attached_ = false;
   ah_used_ = 0;
   gain_ = p_.aero.rotor_gain;
+  // The heights at the start (else 0 until the first step: in the log's first row and for an
+  // extended model's first allocation).
+  for (int i = 0; i < 2; ++i) h_[i] = HeightAboveSurface(p_.surfaces, s_.p + s_.q * RotorOffset(i));
   // Loaded voltage at the start (fixed point of V = V_oc - R I(V)); thrust gain 1 there.
   std::array<UnitForces, 2> units;
   Vec6 w;
@@ -143,11 +151,10 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
   }
   // Rotor gains: constant per rotor, battery, mismatch, ground effect.
   const double batt = p_.battery_sag ? std::pow(vbat_ / v_start_, p_.battery.thrust_exponent) : 1.0;
-  const Vec3 rotor_z[2] = {Vec3(0, 0, p_.aero.z_upper_m) - p_.cg_offset, Vec3(0, 0, p_.aero.z_lower_m) - p_.cg_offset};
   for (int i = 0; i < 2; ++i) {
     const auto& m = p_.mismatch;
     const double mis = 1.0 + m.bias[i] + m.amp[i] * std::sin(2 * M_PI * t / m.period_s + m.phase[i]);
-    h_[i] = HeightAboveSurface(p_.surfaces, s_.p + s_.q * rotor_z[i]);
+    h_[i] = HeightAboveSurface(p_.surfaces, s_.p + s_.q * RotorOffset(i));
     const double ge = p_.ground_effect.Gain(i, h_[i]);
     gain_[i] = p_.aero.rotor_gain[i] * batt * mis * ge;
   }

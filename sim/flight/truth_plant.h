@@ -166,6 +166,7 @@ class TruthPlant {
 
  private:
   void UpdateBattery(double dt);
+  Vec3 RotorOffset(int i) const;
   Vec3 payload_offset() const {
     return p_.payload_mount.has_offset ? p_.payload_mount.offset_body : p_.payload.offset_body;
   }
