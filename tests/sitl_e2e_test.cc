@@ -36,13 +36,7 @@ Inputs Load() {
   return in;
 }
 
-// The in-process run of the same scenario, controller and seed, with the delay the SITL flight
-// really had: float-sim sitl simulates the estimator latency minus the part it expects to be real
-// (half the 200 Hz odometry period and 0.5 ms of transport), and the real part is what it
-// measured (odometry publication to the arrival of the command computed from it, median). That
-// part depends on the phase of the runtime's cycle against the odometry (0-5 ms, fixed within a
-// run) and on the build (several ms more under ASan), and the 8-shape's error grows with it.
-double InProcessRmse(const std::string& name, double duration_s, const Inputs& in, const nlohmann::json& sitl) {
+double InProcessRmse(const std::string& name, double duration_s, const Inputs& in) {
   sim::ScenarioOptions so;
   so.short_run = true;
   sim::Scenario sc;
@@ -54,11 +48,6 @@ double InProcessRmse(const std::string& name, double duration_s, const Inputs& i
   sim::FlightOptions fo;
   fo.seed = 1;
   fo.log = false;
-  const double simulated_s = std::max(0.0, fo.estimator.latency_s - 0.5 / 200.0 - 0.0005);
-  if (sitl.contains("odometry_to_actuator_ms") && sitl["odometry_to_actuator_ms"].contains("p50")) {
-    fo.estimator.latency_s = simulated_s + sitl["odometry_to_actuator_ms"]["p50"].get<double>() * 1e-3;
-    std::printf("in-process run with the SITL flight's delay: %.2f ms\n", fo.estimator.latency_s * 1e3);
-  }
   sim::FlightResult r;
   EXPECT_TRUE(sim::RunFlight(sc, kind, in.params, in.model, fo, &r, &error)) << error;
   return r.metrics["pos_rmse_mm"];
@@ -83,7 +72,6 @@ struct SimProcess {
 };
 
 void ExpectClose(double sitl, double run) {
-  std::printf("position RMSE: sitl %.2f mm, in-process %.2f mm\n", sitl, run);
   EXPECT_LE(std::abs(sitl - run), std::max(0.3 * run, 2.0)) << "sitl " << sitl << " mm, run " << run << " mm";
 }
 
@@ -111,7 +99,7 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   EXPECT_EQ(j["status"], "success");
   EXPECT_LT(j["max_tilt_deg"].get<double>(), 5.0);
   EXPECT_GT(j["odometry_to_actuator_ms"]["n"].get<int>(), 100);
-  ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", dur, in, j));
+  ExpectClose(j["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", dur, in));
 }
 
 TEST(SitlE2e, SimulatorRefusesAnUnknownFault) {
@@ -214,7 +202,7 @@ TEST(SitlE2e, RuntimeFliesLongHoverLikeTheInProcessRun) {
   PrintTiming(p);
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
   EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 5.0);
-  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", 15, in, p.sim_json));
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("long-hover", 15, in));
   ExpectLandedWithoutFailsafe(p);
 }
 
@@ -228,7 +216,7 @@ TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
   ASSERT_TRUE(p.sim_json.contains("pos_rmse_mm")) << p.sim.out << "\n---\n" << p.runtime.out;
   PrintTiming(p);
   EXPECT_EQ(p.sim_json["status"], "success") << p.sim.out;
-  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in, p.sim_json));
+  ExpectClose(p.sim_json["pos_rmse_mm"].get<double>(), InProcessRmse("8-shape", -1, in));
   ExpectLandedWithoutFailsafe(p);
 }
 
