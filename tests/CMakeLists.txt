@@ -23,9 +23,10 @@ foreach(src ${FLOAT_TESTS})
     FLOAT_SHARED_DIR="${FLOAT_SHARED_DIR}"
     FLOAT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FLOAT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  # The recorder tests count UDP records on loopback exactly: with another test competing for
-  # the 2 cores the kernel can drop datagrams the fake device counts as delivered. Run alone.
-  if(name STREQUAL "bench_record_test")
+  # Run alone: the recorder tests count UDP records on loopback exactly (with another test
+  # competing for the 2 cores the kernel can drop datagrams the fake device counts as delivered);
+  # the SITL tests fly two real-time processes, which a third one competing for the cores slows.
+  if(name STREQUAL "bench_record_test" OR name MATCHES "^sitl_")
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
   else()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
