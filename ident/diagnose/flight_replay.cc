@@ -69,16 +69,8 @@ sim::BodyState StateAt(const Cols& c, size_t k) {
 class ActuatorAero {
  public:
   ActuatorAero(const sim::PlantParams& p, const Vec6& u0) : p_(p), aero_(p), u_(u0) {}
-  // Advances the actuators by dt towards u_cmd; returns the aero wrench about the (offset) CoM.
-  // Advances the actuators only.
-  void Advance(const Vec6& u_cmd, double dt) {
-    const double max_step = p_.servo_rate_dps * dt;
-    for (int i = 0; i < 2; ++i) u_[i] += (1.0 - std::exp(-dt / p_.motor_tau_s[i])) * (u_cmd[i] - u_[i]);
-    for (int i = 2; i < 6; ++i) {
-      const double target = u_[i] + (1.0 - std::exp(-dt / p_.servo_tau_s[i - 2])) * (u_cmd[i] - u_[i]);
-      u_[i] += std::clamp(target - u_[i], -max_step, max_step);
-    }
-  }
+  // Advances the actuators only (the truth plant's dynamics).
+  void Advance(const Vec6& u_cmd, double dt) { sim::StepActuators(p_, u_cmd, dt, &u_); }
   Vec6 Step(const Vec6& u_cmd, double dt, const std::array<double, 2>& gain, const double aux[3]) {
     Advance(u_cmd, dt);
     Vec6 w;
@@ -162,14 +154,14 @@ CsvTable AlignStateTime(const CsvTable& log, double latency_s) {
       o[k] = v[j] + f * (v[j + 1] - v[j]);
     }
   }
-  const int q0 = log.find("qw");
-  if (q0 >= 0 && log.find("qz") >= 0)
+  const int qc[4] = {log.find("qw"), log.find("qx"), log.find("qy"), log.find("qz")};
+  if (qc[0] >= 0 && qc[1] >= 0 && qc[2] >= 0 && qc[3] >= 0)
     for (size_t k = 0; k < keep; ++k) {
       double nn = 0;
-      for (const char* qn : {"qw", "qx", "qy", "qz"}) nn += std::pow(out.cols[log.find(qn)][k], 2);
+      for (int c : qc) nn += out.cols[c][k] * out.cols[c][k];
       nn = std::sqrt(nn);
       if (nn > 0)
-        for (const char* qn : {"qw", "qx", "qy", "qz"}) out.cols[log.find(qn)][k] /= nn;
+        for (int c : qc) out.cols[c][k] /= nn;
     }
   for (auto& c : out.cols) c.resize(keep);
   if (out.line_of_row.size() > keep) out.line_of_row.resize(keep);
@@ -300,7 +292,8 @@ double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon,
     // The actuators' state at k0: the plant's actuator dynamics run over the commands of the
     // preceding 0.5 s (ten motor time constants), not the last command (a slow motor is far
     // behind its command in a climb).
-    const int k_warm = std::max(0, k0 - 50);
+    int k_warm = k0;
+    while (k_warm > 0 && (*c.t)[k0] - (*c.t)[k_warm - 1] <= 0.5 + 1e-9) --k_warm;
     Vec6 u_prev;
     for (int i = 0; i < 6; ++i) u_prev[i] = (*c.u[i])[k_warm];
     ActuatorAero act(q, u_prev);

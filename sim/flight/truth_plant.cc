@@ -92,6 +92,20 @@ static double Current(const BatteryParams& b, const std::array<UnitForces, 2>& u
   return power / std::max(v, 1.0);
 }
 
+void StepActuators(const PlantParams& p, const Vec6& u_cmd, double dt, Vec6* u_act) {
+  Vec6& u = *u_act;
+  const double max_step = p.servo_rate_dps * dt;
+  for (int i = 0; i < 2; ++i) {
+    const double am = 1.0 - std::exp(-dt / p.motor_tau_s[i]);
+    u[i] += am * (u_cmd[i] - u[i]);
+  }
+  for (int i = 2; i < 6; ++i) {
+    const double as = 1.0 - std::exp(-dt / p.servo_tau_s[i - 2]);
+    const double target = u[i] + as * (u_cmd[i] - u[i]);
+    u[i] += std::clamp(target - u[i], -max_step, max_step);
+  }
+}
+
 // Rotor i's hub from the true centre of mass, body frame.
 Vec3 TruthPlant::RotorOffset(int i) const {
   return Vec3(0, 0, i == 0 ? p_.aero.z_upper_m : p_.aero.z_lower_m) - p_.cg_offset;
@@ -138,17 +152,7 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
     mp_.inertia = p_.body.inertia + p_.payload.inertia +
                   m * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
   }
-  // Actuators: motors first-order; servos slew-limited then first-order.
-  const double max_step = p_.servo_rate_dps * dt;
-  for (int i = 0; i < 2; ++i) {
-    const double am = 1.0 - std::exp(-dt / p_.motor_tau_s[i]);
-    u_act_[i] += am * (u_cmd[i] - u_act_[i]);
-  }
-  for (int i = 2; i < 6; ++i) {
-    const double as = 1.0 - std::exp(-dt / p_.servo_tau_s[i - 2]);
-    const double target = u_act_[i] + as * (u_cmd[i] - u_act_[i]);
-    u_act_[i] += std::clamp(target - u_act_[i], -max_step, max_step);
-  }
+  StepActuators(p_, u_cmd, dt, &u_act_);
   // Rotor gains: constant per rotor, battery, mismatch, ground effect.
   const double batt = p_.battery_sag ? std::pow(vbat_ / v_start_, p_.battery.thrust_exponent) : 1.0;
   for (int i = 0; i < 2; ++i) {

@@ -137,6 +137,10 @@ class PlantAero {
   std::string error_;
 };
 
+// The actuators over dt towards u_cmd: motors first-order (motor_tau_s), servos first-order
+// (servo_tau_s) and slew-limited (servo_rate_dps). The truth plant and the flight replay both step it.
+void StepActuators(const PlantParams& p, const Vec6& u_cmd, double dt, Vec6* u_act);
+
 class TruthPlant {
  public:
   explicit TruthPlant(const PlantParams& p);
