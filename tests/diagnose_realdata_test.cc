@@ -144,5 +144,32 @@ TEST(DiagnoseRealData, TwoCellRunsNeverNameAResponse) {
   EXPECT_EQ(response, 0);
 }
 
+// The coaxial T-Motor pair (the rotors' speeds as throttles): each rotor's power is a response.
+// The role test calls it one for Fz; per component it was a condition of Tz (a monotonic sweep,
+// where time order explains it as well) and Tz blamed it. A role belongs to the channel.
+TEST(DiagnoseRealData, CoaxialPairNeverNamesARotorsPower) {
+  const std::string shared = Shared();
+  if (shared.empty()) GTEST_SKIP() << "../shared is absent: no coaxial T-Motor data (set FLOAT_SHARED_DIR)";
+  const std::string csv = shared + "/realdata/coaxial-tmotor28/tmotor28_coaxial_data.csv";
+  if (!FileExists(csv)) GTEST_SKIP() << csv << " is absent";
+  TempDir d;
+  auto res = RunTool("float-ident", "import generic '" + csv + "' --map RPM_B=eta1 --map RPM=eta2 --map T_A+T_B=Fz " +
+                                        "--map Q_B-Q_A=Tz --rpm-full 3500 -o " + d.file("b.csv"));
+  ASSERT_EQ(res.status, 0) << res.out;
+  res = RunTool("float-ident", "fit " + d.file("b.csv") + " -o " + d.file("m.json"));
+  ASSERT_EQ(res.status, 0) << res.out;
+  res = RunTool("float-ident", "diagnose " + d.file("m.json") + " " + d.file("b.csv") + " --json " + d.file("f.json"));
+  ASSERT_EQ(res.status, 0) << res.out;
+  const auto j = nlohmann::json::parse(ReadFile(d.file("f.json")));
+  for (const auto& f : j["findings"])
+    for (const auto& name : f["variables"])
+      EXPECT_TRUE(name != "p_a_w" && name != "p_b_w") << "a rotor's power named as a cause: " << f.dump();
+  for (const char* comp : {"Fz", "Tz"})
+    for (const auto& rc : j["components"][comp]["roles"])
+      if (rc["name"] == "p_a_w" || rc["name"] == "p_b_w") {
+        EXPECT_EQ(rc["role"], "response") << comp << ": " << rc.dump();
+      }
+}
+
 }  // namespace
 }  // namespace flt::test

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <map>
 #include <set>
 
 #include "ident/io/bench_log.h"
@@ -371,6 +372,40 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
       return false;
     }
     out->components.push_back(std::move(d));
+  }
+  // A role belongs to the channel, not to the component: an undeclared channel that the data show
+  // to be a response of one component is a response of every component. (Per component, a rotor's
+  // power was a response of Fz but a condition of Tz in a monotonic sweep, where time order
+  // explains it as well, and Tz blamed it: the coaxial T-Motor data of ../shared/realdata.)
+  std::map<std::string, std::string> response_of;  // channel -> the component that showed it
+  for (const Diagnosis& d : out->components)
+    for (const RoleCheck& rc : d.role_checks)
+      if (rc.declared == "undeclared" && rc.role == "response" && !response_of.count(rc.name))
+        response_of[rc.name] = d.component;
+  for (size_t i = 0; i < problems.size(); ++i) {
+    Problem& q = problems[i];
+    std::vector<std::string> moved;
+    for (auto it = q.channels.begin(); it != q.channels.end();) {
+      const auto r = response_of.find(q.names[*it]);
+      if (r != response_of.end() && r->second != out->components[i].component) {
+        moved.push_back(q.names[*it]);
+        q.responses.push_back(*it);
+        q.undeclared.erase(std::remove(q.undeclared.begin(), q.undeclared.end(), *it), q.undeclared.end());
+        it = q.channels.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    if (moved.empty()) continue;
+    Diagnosis d;
+    if (!Diagnose(q, eo, &d, error)) {
+      *error = log.source + ": " + *error;
+      return false;
+    }
+    for (const std::string& name : moved)
+      d.notes.push_back("channel '" + name + "' has no declared role and is a response of " + response_of[name] +
+                        " (its role test there): a response here too");
+    out->components[i] = std::move(d);
   }
   // A history effect on the raw rows and a shape term in the same input through the split are
   // likely one effect seen twice (the pairing turns backlash into a change of shape): say so,
