@@ -160,8 +160,8 @@ TEST(Px4Msgs, VehicleStatusLayoutPerRelease) {
   // latest_disarming_reason@26 (pad) nav_state_timestamp@32 nav_state_user_intention@40
   // nav_state@41 executor_in_charge@42 (pad) valid_nav_states_mask@44
   // can_set_nav_states_mask@48 failure_detector_status@52 hil_state@54 vehicle_type@55
-  // failsafe@56 failsafe_and_user_took_over@57 failsafe_defer_state@58, then one-byte flags:
-  // v1.16 ends at 80 (system_id @67), v1.15 at 83 (emergency_declared shifts it to @68).
+  // failsafe@56 failsafe_and_user_took_over@57 failsafe_defer_state@58, then one-byte flags
+  // (system_id @67 in both): v1.16 ends at 80, v1.15 at 82 (the two avoidance flags @77, @78).
   VehicleStatus s;
   s.arming_state = kArmingStateArmed;
   s.nav_state = kNavStateOffboard;
@@ -186,8 +186,8 @@ TEST(Px4Msgs, VehicleStatusLayoutPerRelease) {
   EXPECT_EQ(d.nav_state, kNavStateOffboard);
   EXPECT_TRUE(d.failsafe);
   ASSERT_EQ(Encode(s, Px4Version::kV1_15, b.data(), b.size()), VehicleStatusSize(Px4Version::kV1_15));
-  EXPECT_EQ(VehicleStatusSize(Px4Version::kV1_15), 4u + 83u);
-  EXPECT_EQ(b[4 + 68], 42);
+  EXPECT_EQ(VehicleStatusSize(Px4Version::kV1_15), 4u + 82u);
+  EXPECT_EQ(b[4 + 67], 42);
   ASSERT_TRUE(Decode(b.data(), VehicleStatusSize(Px4Version::kV1_15), &d));
   EXPECT_EQ(d.nav_state, kNavStateOffboard);
   EXPECT_STREQ(VehicleStatusTopic(Px4Version::kV1_15).topic, "rt/fmu/out/vehicle_status");

@@ -1,6 +1,7 @@
 #include "runtime/io/px4/px4_msgs.h"
 
 #include <cstring>
+#include <type_traits>
 
 namespace flt::px4 {
 namespace {
@@ -105,7 +106,7 @@ TopicNames VehicleStatusTopic(Px4Version v) {
 }
 
 size_t VehicleStatusSize(Px4Version v) {
-  return kEncapsulationBytes + (v == Px4Version::kV1_15 ? 83 : 80);
+  return kEncapsulationBytes + (v == Px4Version::kV1_15 ? 82 : 80);
 }
 
 size_t Encode(const OffboardControlMode& m, uint8_t* buf, size_t cap) noexcept {
@@ -261,71 +262,49 @@ bool Decode(const uint8_t* buf, size_t len, VehicleOdometry* m) noexcept {
   return true;
 }
 
+// Both directions walk the fields in .msg order through one template, so the two cannot drift.
+template <typename Io, typename S>
+void VehicleStatusFields(Io& io, S& m, Px4Version v) {
+  io(m.timestamp), io(m.armed_time), io(m.takeoff_time);
+  io(m.arming_state), io(m.latest_arming_reason), io(m.latest_disarming_reason);
+  io(m.nav_state_timestamp);
+  io(m.nav_state_user_intention), io(m.nav_state), io(m.executor_in_charge);
+  io(m.valid_nav_states_mask), io(m.can_set_nav_states_mask);
+  io(m.failure_detector_status), io(m.hil_state), io(m.vehicle_type);
+  io(m.failsafe), io(m.failsafe_and_user_took_over), io(m.failsafe_defer_state);
+  io(m.gcs_connection_lost), io(m.gcs_connection_lost_counter), io(m.high_latency_data_link_lost);
+  io(m.is_vtol), io(m.is_vtol_tailsitter), io(m.in_transition_mode), io(m.in_transition_to_fw);
+  io(m.system_type), io(m.system_id), io(m.component_id);
+  io(m.safety_button_available), io(m.safety_off), io(m.power_input_valid), io(m.usb_connected);
+  io(m.open_drone_id_system_present), io(m.open_drone_id_system_healthy);
+  io(m.parachute_system_present), io(m.parachute_system_healthy);
+  if (v == Px4Version::kV1_15) io(m.avoidance_system_required), io(m.avoidance_system_valid);
+  io(m.rc_calibration_in_progress), io(m.calibration_enabled), io(m.pre_flight_checks_pass);
+}
+
+Px4Version VehicleStatusVersionOfLength(size_t len) {
+  return len >= kEncapsulationBytes + 82 ? Px4Version::kV1_15 : Px4Version::kV1_16;
+}
+
 size_t Encode(const VehicleStatus& m, Px4Version v, uint8_t* buf, size_t cap) noexcept {
   Writer w(buf, cap);
-  w.Put(m.timestamp);
-  w.Put(m.armed_time);
-  w.Put(m.takeoff_time);
-  w.Put(m.arming_state);
-  w.Put(m.latest_arming_reason);
-  w.Put(m.latest_disarming_reason);
-  w.Put(m.nav_state_timestamp);
-  w.Put(m.nav_state_user_intention);
-  w.Put(m.nav_state);
-  w.Put(m.executor_in_charge);
-  w.Put(m.valid_nav_states_mask);
-  w.Put(m.can_set_nav_states_mask);
-  w.Put(m.failure_detector_status);
-  w.Put(m.hil_state);
-  w.Put(m.vehicle_type);
-  w.PutBool(m.failsafe);
-  w.PutBool(m.failsafe_and_user_took_over);
-  w.Put(m.failsafe_defer_state);
-  const bool v115 = v == Px4Version::kV1_15;
-  if (v115) w.PutBool(false);  // emergency_declared
-  w.PutBool(false);            // gcs_connection_lost
-  w.Put<uint8_t>(0);           // gcs_connection_lost_counter
-  w.PutBool(false);            // high_latency_data_link_lost
-  for (int i = 0; i < 4; ++i) w.PutBool(false);  // is_vtol, is_vtol_tailsitter, in_transition_*
-  w.Put(m.system_type);
-  w.Put(m.system_id);
-  w.Put(m.component_id);
-  w.PutBool(false);  // safety_button_available
-  w.PutBool(true);   // safety_off
-  w.PutBool(true);   // power_input_valid
-  w.PutBool(false);  // usb_connected
-  for (int i = 0; i < 4; ++i) w.PutBool(false);  // open_drone_id_*, parachute_*
-  if (v115) {
-    w.PutBool(false);  // avoidance_system_required
-    w.PutBool(false);  // avoidance_system_valid
-  }
-  w.PutBool(false);  // rc_calibration_in_progress
-  w.PutBool(false);  // calibration_enabled
-  w.PutBool(m.pre_flight_checks_pass);
+  auto put = [&w](auto x) {
+    if constexpr (std::is_same_v<decltype(x), bool>) w.PutBool(x);
+    else w.Put(x);
+  };
+  VehicleStatusFields(put, m, v);
   return w.Done();
 }
 
 bool Decode(const uint8_t* buf, size_t len, VehicleStatus* m) noexcept {
   Reader r(buf, len);
   VehicleStatus s;
-  s.timestamp = r.Get<uint64_t>();
-  s.armed_time = r.Get<uint64_t>();
-  s.takeoff_time = r.Get<uint64_t>();
-  s.arming_state = r.Get<uint8_t>();
-  s.latest_arming_reason = r.Get<uint8_t>();
-  s.latest_disarming_reason = r.Get<uint8_t>();
-  s.nav_state_timestamp = r.Get<uint64_t>();
-  s.nav_state_user_intention = r.Get<uint8_t>();
-  s.nav_state = r.Get<uint8_t>();
-  s.executor_in_charge = r.Get<uint8_t>();
-  s.valid_nav_states_mask = r.Get<uint32_t>();
-  s.can_set_nav_states_mask = r.Get<uint32_t>();
-  s.failure_detector_status = r.Get<uint16_t>();
-  s.hil_state = r.Get<uint8_t>();
-  s.vehicle_type = r.Get<uint8_t>();
-  s.failsafe = r.GetBool();
-  s.failsafe_and_user_took_over = r.GetBool();
-  s.failsafe_defer_state = r.Get<uint8_t>();
+  auto get = [&r](auto& x) {
+    using T = std::remove_reference_t<decltype(x)>;
+    if constexpr (std::is_same_v<T, bool>) x = r.GetBool();
+    else x = r.Get<T>();
+  };
+  VehicleStatusFields(get, s, VehicleStatusVersionOfLength(len));
   if (!r.ok()) return false;
   *m = s;
   return true;

@@ -12,10 +12,13 @@
 //     the non-versioned msg/VehicleCommand.msg that has COMPONENT_MODE_EXECUTOR_START = 1000);
 //     v1.14 had uint8. Px4CommandLayout keeps both so a v1.14-era agent can be named, but
 //     v1.14 is not supported (no direct_actuator, README).
-//   VehicleStatus: topic vehicle_status (v1.15) and vehicle_status_v1 (v1.16, MESSAGE_VERSION
-//     1). The fields up to `failsafe` have the same offsets in both; the flags after it differ
-//     (v1.15 also has emergency_declared, avoidance_system_required/_valid). The decoder reads
-//     the common prefix and accepts either length; the encoder writes the chosen release's.
+//   VehicleStatus: topic vehicle_status (v1.15, 82 bytes) and vehicle_status_v1 (v1.16,
+//     MESSAGE_VERSION 1, 80 bytes). The fields up to `failsafe_defer_state` have the same
+//     offsets in both; v1.15 also has avoidance_system_required/_valid. The decoder reads every
+//     field of the release the length says (VehicleStatusVersionOfLength); the encoder writes
+//     the chosen release's.
+// Checked byte for byte against PX4's own serializers (tests/px4_golden_test.cc, the golden
+// vectors in ../shared/px4).
 // Every Encode writes at most k*Size bytes and returns the byte count (0: buffer too small);
 // every Decode returns false for a short buffer or a wrong encapsulation header. Neither
 // allocates nor throws.
@@ -89,8 +92,14 @@ inline constexpr size_t kVehicleOdometrySize = kEncapsulationBytes + 114;
 inline constexpr uint8_t kArmingStateDisarmed = 1, kArmingStateArmed = 2;
 inline constexpr uint8_t kNavStateOffboard = 14;
 inline constexpr uint8_t kNavStatePosctl = 2;
-struct VehicleStatus {  // the fields the runtime reads (common to v1.15 and v1.16) + ids
-  uint64_t timestamp = 0, armed_time = 0, takeoff_time = 0;
+inline constexpr uint8_t kNavStateAutoLoiter = 4;  // "Hold"
+// latest_disarming_reason (arm_disarm_reason_t): the ones the runtime names.
+inline constexpr uint8_t kDisarmReasonCommandExternal = 3, kDisarmReasonAutoDisarmLand = 5,
+                         kDisarmReasonAutoDisarmPreflight = 6, kDisarmReasonFailsafe = 10;
+// Every field of the message, in .msg order. v1.15 (topic vehicle_status, 82 bytes) has the two
+// avoidance flags before rc_calibration_in_progress; v1.16 (vehicle_status_v1, 80) does not.
+struct VehicleStatus {
+  uint64_t timestamp = 0, armed_time = 0, takeoff_time = 0;  // us; takeoff_time 0 while landed
   uint8_t arming_state = kArmingStateDisarmed;
   uint8_t latest_arming_reason = 0, latest_disarming_reason = 0;
   uint64_t nav_state_timestamp = 0;
@@ -100,11 +109,25 @@ struct VehicleStatus {  // the fields the runtime reads (common to v1.15 and v1.
   uint8_t hil_state = 0, vehicle_type = 1;
   bool failsafe = false, failsafe_and_user_took_over = false;
   uint8_t failsafe_defer_state = 0;
-  uint8_t system_type = 0, system_id = 1, component_id = 1;  // written, not decoded
-  bool pre_flight_checks_pass = true;                       // written, not decoded
+  bool gcs_connection_lost = false;
+  uint8_t gcs_connection_lost_counter = 0;
+  bool high_latency_data_link_lost = false;
+  bool is_vtol = false, is_vtol_tailsitter = false, in_transition_mode = false,
+       in_transition_to_fw = false;
+  uint8_t system_type = 0, system_id = 1, component_id = 1;
+  bool safety_button_available = false, safety_off = true, power_input_valid = true,
+       usb_connected = false;
+  bool open_drone_id_system_present = false, open_drone_id_system_healthy = false,
+       parachute_system_present = false, parachute_system_healthy = false;
+  bool avoidance_system_required = false, avoidance_system_valid = false;  // v1.15 only
+  bool rc_calibration_in_progress = false, calibration_enabled = false;
+  bool pre_flight_checks_pass = true;
 };
 inline constexpr size_t kVehicleStatusPrefixSize = kEncapsulationBytes + 59;  // .. defer_state
-size_t VehicleStatusSize(Px4Version v);  // v1.15: 4 + 83, v1.16: 4 + 80
+size_t VehicleStatusSize(Px4Version v);  // v1.15: 4 + 82, v1.16: 4 + 80
+// The release a vehicle_status payload of `len` bytes (header included) was written by: the
+// v1.15 layout from 4 + 82 bytes on (a sender may pad to a multiple of 4), v1.16 below.
+Px4Version VehicleStatusVersionOfLength(size_t len);
 
 size_t Encode(const OffboardControlMode& m, uint8_t* buf, size_t cap) noexcept;
 size_t Encode(const VehicleCommand& m, uint8_t* buf, size_t cap,
@@ -120,7 +143,7 @@ bool Decode(const uint8_t* buf, size_t len, VehicleCommand* m,
 bool Decode(const uint8_t* buf, size_t len, ActuatorMotors* m) noexcept;
 bool Decode(const uint8_t* buf, size_t len, ActuatorServos* m) noexcept;
 bool Decode(const uint8_t* buf, size_t len, VehicleOdometry* m) noexcept;
-bool Decode(const uint8_t* buf, size_t len, VehicleStatus* m) noexcept;  // either release
+bool Decode(const uint8_t* buf, size_t len, VehicleStatus* m) noexcept;  // either release, by length
 
 // ROS 2 / px4_msgs naming: "rt/fmu/in/<topic>" and "px4_msgs::msg::dds_::<Type>_".
 struct TopicNames {
