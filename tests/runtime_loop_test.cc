@@ -28,6 +28,7 @@ class FakeLink : public VehicleLink, public LoopClock {
   bool send_odom = true;
   uint64_t now = 1000000;
   bool offboard = false, armed = false;
+  bool airborne = true;  // held in the air at the reference's start, as the simulators
   int actuators_published = 0, heartbeats = 0;
   LinkActuators last;
 
@@ -41,6 +42,7 @@ class FakeLink : public VehicleLink, public LoopClock {
   bool PollStatus(LinkStatus* out) noexcept override {
     out->offboard = offboard;
     out->armed = armed;
+    out->airborne = airborne && armed;
     out->received_us = now;
     return connected;
   }

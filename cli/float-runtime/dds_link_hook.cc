@@ -14,9 +14,13 @@ std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const std::string& p
   px4::Px4LinkOptions o;
   o.domain_id = domain;
   o.outputs = params.px4_outputs;
-  if (!px4::ParsePx4Version(px4_version.c_str(), &o.version)) {
-    *error = "--px4 '" + px4_version + "': expected 1.15 or 1.16";
-    return nullptr;
+  if (px4_version != "auto") {
+    px4::Px4Version v;
+    if (!px4::ParsePx4Version(px4_version.c_str(), &v)) {
+      *error = "--px4 '" + px4_version + "': expected auto, 1.15 or 1.16";
+      return nullptr;
+    }
+    o.version = v;
   }
   return px4::OpenPx4DdsLink(o, error);
 #else

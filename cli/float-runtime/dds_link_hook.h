@@ -14,7 +14,8 @@
 namespace flt::cli {
 
 // The link to PX4 on DDS domain `domain`; nullptr + *error when it cannot be created.
-// px4_version: "1.15" or "1.16" (message layouts and the status topic differ).
+// px4_version: "auto" (the release PX4 publishes: vehicle_status is v1.15, vehicle_status_v1
+// v1.16), "1.15" or "1.16".
 std::unique_ptr<VehicleLink> MakeDdsVehicleLink(int domain, const std::string& px4_version,
                                                 const VehicleParams& params, std::string* error);
 

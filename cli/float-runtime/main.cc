@@ -33,10 +33,15 @@ What it does, in order (vehicle.json "failsafe" sets every time and threshold):
   3. flies the reference at control_rate_hz on absolute-time sleeps; t = 0 of the reference is
      the first cycle after arming. At its end: controlled descent to land_z_m, motors off,
      disarm (end_action "motors-off" stops at once).
-  4. failsafes (README "Failsafes"): stale odometry, NaN/out-of-range state, allocator failure
+  4. failsafes (docs/runtime.md): stale odometry, NaN/out-of-range state, allocator failure
      or overrun (linear allocator, then controlled descent), link loss, geofence, operator stop
      (Ctrl-C / SIGTERM: the configured action, default a controlled descent; a second signal
-     stops the motors at once). The log is closed in every case.
+     stops the motors at once), and the flight stack's own decisions: PX4 disarming by itself
+     (flight-stack-disarmed) or leaving offboard, e.g. Hold (flight-stack-mode) stop the
+     commanding at once. The log is closed in every case.
+  The reference and the geofence are relative to where the vehicle armed: on the ground, the
+  reference's start (x0, y0) is above it and z = 0 at its height (PX4's local origin is wherever
+  PX4 put it); held in the air (the simulators), it is at the reference's start.
 
 Outputs: --log, one CSV row per flight cycle in the simulator's flight-log columns (what the
 vehicle knows; truth-only columns empty) plus timing columns, streamed (a crash loses at most
@@ -63,7 +68,7 @@ int main(int argc, char** argv) {
   std::string model_path, params_path, reference, log_path, json_path, controller = "proposed",
                                                                     backend = "fast", link_kind = "dds";
   int domain = 0;
-  std::string px4_version = "1.16";
+  std::string px4_version = "auto", cycle = "odometry";
   double duration = -1;
   uint64_t seed = 1;
   bool short_run = false, realtime = false, paced = false;
@@ -82,8 +87,16 @@ int main(int argc, char** argv) {
   app.add_option("--link", link_kind, "dds (PX4) | sim (in-process simulator)")->capture_default_str()
       ->check(CLI::IsMember({"dds", "sim"}));
   app.add_option("--domain", domain, "DDS domain id of the PX4 agent (--link dds)")->capture_default_str();
-  app.add_option("--px4", px4_version, "PX4 release whose message layouts to speak: 1.15 | 1.16 (--link dds)")
+  app.add_option("--px4", px4_version,
+                 "PX4 release whose status topic to read (--link dds): auto (the one PX4 publishes: "
+                 "vehicle_status = v1.15, vehicle_status_v1 = v1.16) | 1.15 | 1.16")
       ->capture_default_str();
+  app.add_option("--cycle", cycle,
+                 "what starts a control cycle: odometry (each new sample, at most one per half period, "
+                 "the fixed clock as a watchdog at 1.5 periods) | clock (fixed rate, unsynchronised with "
+                 "the odometry); links that cannot signal a sample (--link sim) run on the clock")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"odometry", "clock"}));
   app.add_flag("--realtime", realtime, "run the loop SCHED_FIFO with locked memory when permitted (reported when not)");
   app.add_option("--seed", seed, "simulator noise seed (--link sim)")->capture_default_str();
   app.add_option("--fault", faults, "simulator fault KIND@T (--link sim; repeatable)");
@@ -103,6 +116,7 @@ int main(int argc, char** argv) {
   if (!LoadModelFile(model_path, &cfg.model, &err)) return fail("refused: model: " + err, 2);
   if (!LoadVehicleParams(params_path, &cfg.params, &err)) return fail("refused: vehicle parameters: " + err, 2);
   cfg.duration_s = duration;
+  ParseCycleTrigger(cycle, &cfg.trigger);
   cfg.log_path = log_path;
   cfg.realtime = realtime;
   cfg.stop_requests = &g_stops;
@@ -173,6 +187,7 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   const LoopSummary& s = loop.Run();
 
+  if (!s.link.empty()) std::fprintf(stderr, "float-runtime: link: %s\n", s.link.c_str());
   std::fprintf(stderr, "float-runtime: %s%s%s; %llu cycles (%llu in flight), %llu deadline misses, cycle p50/p99/max "
                "%.0f/%.0f/%.0f us, allocator %.1f %% of the cycle\n",
                s.status.c_str(), s.reason.empty() ? "" : ": ", s.reason.c_str(),

@@ -25,10 +25,11 @@ void OnSignal(int) { g_stop = true; }
 
 struct SitlArgs {
   FlightSetupArgs setup;
-  std::string scenario, controller = "proposed", json, px4 = "v1.16";
+  std::string scenario, controller = "proposed", json, px4 = "v1.15", runtime_cycle = "odometry";
+  std::vector<double> local_origin{0.5, -0.3, 0.84};
   int domain = -1;
   std::vector<std::string> faults;
-  double odometry_hz = 200, wait_s = 30, duration_s = -1, latency_ms = -1, landing_s = 0;
+  double odometry_hz = 100, wait_s = 30, duration_s = -1, latency_ms = -1, landing_s = 0;
 };
 
 int Sitl(const SitlArgs& a) {
@@ -54,11 +55,15 @@ int Sitl(const SitlArgs& a) {
   o.estimator = su.flight.estimator;
   o.plant = su.flight.plant;
   // float-sim run's estimator latency is the whole delay from the truth to the controller's
-  // state. In SITL part of it is real: the sample's mean age when the runtime's unsynchronised
-  // cycle picks it up (half the odometry period) and the loopback transport (~0.5 ms, measured:
-  // README). The simulated part is the rest, so that both flights see the same mean delay.
+  // state. In SITL part of it is real: the loopback transport (~0.5 ms, measured: docs/px4.md)
+  // and, for a runtime on --cycle clock (unsynchronised with the odometry), the sample's mean
+  // age when the cycle picks it up (half the odometry period); a runtime on --cycle odometry
+  // picks it up at once. The simulated part is the rest, so both flights see the same delay.
+  const double pick_up_s = a.runtime_cycle == "clock" ? 0.5 / a.odometry_hz : 0.0;
   o.estimator.latency_s = a.latency_ms >= 0 ? a.latency_ms * 1e-3
-                                            : std::max(0.0, o.estimator.latency_s - 0.5 / a.odometry_hz - 0.0005);
+                                            : std::max(0.0, o.estimator.latency_s - pick_up_s - 0.0005);
+  if (a.local_origin.size() != 3) return Fail(cmd, "--local-origin takes three numbers: X,Y,Z in m");
+  o.local_origin_m = Vec3(a.local_origin[0], a.local_origin[1], a.local_origin[2]);
   o.controller = a.controller;
   o.stop = &g_stop;
   for (const std::string& f : a.faults) {
@@ -94,19 +99,35 @@ void AddSitl(CLI::App& app, int* status) {
       "only. Answers the offboard handshake like PX4 (offboard_control_mode > 2 Hz, mode 176/1/6,\n"
       "arm 400/1), holds the vehicle at the scenario's start until the first actuator command in\n"
       "offboard (t = 0), then flies the truth plant in real time. Exits when the scenario ends;\n"
+      "As the real PX4 over DDS: odometry at 100 Hz in PX4's local frame (--local-origin), status\n"
+      "at 2 Hz and on change, auto preflight disarm 10 s after arming without a motor command.\n"
       "the JSON has the 'float-sim run' metrics on the truth, max_tilt_deg, the injected faults\n"
       "and the events seen (offboard, armed, scenario-end, disarmed, motors-off, touchdown, ...).\n"
       "Exit status: 0 success, 2 the flight failed or ended early, 1 error (e.g. no runtime).");
   c->add_option("scenario", a->scenario, "scenario name (as float-sim run)")->required();
   c->add_option("--domain", a->domain, "DDS domain id, 0..232 (one per test run)")->required()->check(CLI::Range(0, 232));
   c->add_option("--fault", a->faults,
-                "inject KIND@T at scenario time T s: odometry-loss, odometry-stale, odometry-nan, link-loss (repeatable)");
+                "inject KIND@T at scenario time T s: odometry-loss, odometry-stale, odometry-nan, link-loss, px4-hold (PX4 "
+                "leaves offboard for Hold), px4-disarm (PX4 disarms by itself), clock-step-forward, clock-step-back "
+                "(the odometry time steps by 2 s) (repeatable)");
   c->add_option("--json", a->json, "write the result JSON (DESIGN.md contract)");
   c->add_option("--px4", a->px4, "PX4 release whose topics and layouts to speak: v1.15 | v1.16")->capture_default_str();
-  c->add_option("--odometry-hz", a->odometry_hz, "vehicle_odometry rate, Hz")->capture_default_str();
+  c->add_option("--odometry-hz", a->odometry_hz, "vehicle_odometry rate, Hz (PX4 over uXRCE-DDS: at most 100)")
+      ->capture_default_str();
+  c->add_option("--local-origin", a->local_origin,
+                "PX4's local origin relative to the vehicle's start, X,Y,Z in m (world, z up): the odometry is "
+                "relative to it, as PX4's is to wherever its estimator put its origin")
+      ->delimiter(',')
+      ->expected(3)
+      ->capture_default_str();
+  c->add_option("--runtime-cycle", a->runtime_cycle,
+                "the runtime's --cycle, for the default --latency-ms: odometry (picks each sample up at once) | clock")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"odometry", "clock"}));
   c->add_option("--wait", a->wait_s, "seconds to wait for a runtime to arm and command")->capture_default_str();
   c->add_option("--latency-ms", a->latency_ms,
-                "simulated estimator latency, ms (default: float-sim run's minus the real part of the delay: half the odometry period + 0.5 ms transport)");
+                "simulated estimator latency, ms (default: float-sim run's minus the real part of the delay: 0.5 ms "
+                "transport, and half the odometry period for --runtime-cycle clock)");
   c->add_option("--duration", a->duration_s, "end the flight after S s (default: the scenario's end)");
   c->add_option("--landing-s", a->landing_s,
                 "after the scenario's end (the metrics are complete) keep playing PX4 and the vehicle until the runtime "

@@ -20,11 +20,13 @@ namespace flt::sim {
 bool ParseSitlFault(const std::string& text, SitlFault* out, std::string* error) {
   const size_t at = text.find('@');
   const std::string kind = text.substr(0, at);
-  static const char* kKinds[] = {"odometry-loss", "odometry-stale", "odometry-nan", "link-loss"};
+  static const char* kKinds[] = {"odometry-loss", "odometry-stale", "odometry-nan", "link-loss",
+                                 "px4-hold", "px4-disarm", "clock-step-forward", "clock-step-back"};
   bool known = false;
   for (const char* k : kKinds) known = known || kind == k;
   if (!known || at == std::string::npos) {
-    *error = "fault '" + text + "': expected KIND@T with KIND one of odometry-loss, odometry-stale, odometry-nan, link-loss and T in seconds (e.g. odometry-loss@5)";
+    *error = "fault '" + text + "': expected KIND@T with KIND one of odometry-loss, odometry-stale, odometry-nan, "
+             "link-loss, px4-hold, px4-disarm, clock-step-forward, clock-step-back and T in seconds (e.g. odometry-loss@5)";
     return false;
   }
   char* end = nullptr;
@@ -94,6 +96,7 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
   }
   Estimator est(opt.estimator, dt, opt.seed);
   est.Reset(s0);
+  const Vec3 local_origin = s0.p + opt.local_origin_m;  // in the truth world
   const double duration = opt.duration_s >= 0 ? std::min(opt.duration_s, sc.duration_s) : sc.duration_s;
 
   // PX4 state.
@@ -150,6 +153,16 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
   std::string end_reason;
   uint64_t last_loop_us = now_us();
 
+  auto disarm = [&](uint64_t t_us, uint8_t reason) {
+    status.arming_state = px4::kArmingStateDisarmed;
+    status.latest_disarming_reason = reason;
+    status.armed_time = status.takeoff_time = 0;
+    status_dirty = true;
+    (void)t_us;
+  };
+  uint64_t takeover_us = 0;
+  bool px4_took_over = false;  // PX4 left offboard or disarmed by itself: commands no longer count
+  const uint64_t preflight_us = static_cast<uint64_t>(opt.preflight_disarm_s * 1e6);
   while (!ended) {
     const uint64_t now = now_us();
     if (opt.stop && *opt.stop) {
@@ -197,6 +210,8 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
             if (sig) {
               status.arming_state = px4::kArmingStateArmed;
               status.armed_time = now;
+              // Held in the air at the reference's start: airborne as PX4 judges it.
+              status.takeoff_time = now;
               status_dirty = true;
               event("armed", now);
             } else {
@@ -204,8 +219,7 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
               event("command-rejected", now, "arm without a valid offboard signal");
             }
           } else if (cmd.param1 == 0.0f && status.arming_state == px4::kArmingStateArmed) {
-            status.arming_state = px4::kArmingStateDisarmed;
-            status_dirty = true;
+            disarm(now, px4::kDisarmReasonCommandExternal);
             event("disarmed", now);
             if (flying) {
               if (!past_end) end_reason = "disarmed";
@@ -219,6 +233,10 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
       uint64_t rx = 0;
       if (peer->PollServos(&servos)) have_servos = true;
       if (peer->PollMotors(&motors, &rx)) {
+        if (px4_took_over) {
+          ++res.actuator_msgs_after_takeover;
+          res.last_actuator_after_takeover_ms = (static_cast<double>(rx) - static_cast<double>(takeover_us)) * 1e-3;
+        }
         const bool active = status.arming_state == px4::kArmingStateArmed &&
                             status.nav_state == px4::kNavStateOffboard;
         if (active) {
@@ -250,6 +268,32 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
         ended = true;
       }
     }
+    // PX4's own decisions. Auto preflight disarm (COM_DISARM_PRFLT): armed, but no take-off
+    // (here: no running-motor command) within the timeout.
+    if (!flying && status.arming_state == px4::kArmingStateArmed && preflight_us > 0 &&
+        now - status.armed_time > preflight_us) {
+      disarm(now, px4::kDisarmReasonAutoDisarmPreflight);
+      event("px4-auto-disarm", now, "Disarmed by auto preflight disarming (COM_DISARM_PRFLT)");
+    }
+    if (flying && !px4_took_over && fault_active("px4-hold", t_now)) {
+      px4_took_over = true;
+      status.nav_state = status.nav_state_user_intention = px4::kNavStateAutoLoiter;
+      status.nav_state_timestamp = now;
+      status_dirty = true;
+      event("px4-hold", now, "PX4 switched to Hold (left offboard): it flies the vehicle now");
+      if (!past_end) end_reason = "PX4 left offboard (Hold)";
+      takeover_us = now;
+    }
+    if (flying && !px4_took_over && fault_active("px4-disarm", t_now)) {
+      px4_took_over = true;
+      disarm(now, 8);  // kill switch
+      event("px4-disarm", now, "PX4 disarmed by itself (kill switch)");
+      if (!past_end) end_reason = "PX4 disarmed";
+      takeover_us = now;
+    }
+    // PX4 flies the vehicle itself after taking over; the simulator has no PX4 controller, so the
+    // flight ends once the runtime has had takeover_watch_s to show it stopped commanding.
+    if (px4_took_over && now - takeover_us > static_cast<uint64_t>(opt.takeover_watch_s * 1e6)) ended = true;
     if (!flying && now - t0_us > static_cast<uint64_t>(opt.wait_s * 1e6)) {
       *error = "no runtime armed the vehicle and commanded its actuators in offboard on DDS domain " +
                std::to_string(opt.domain) + " within " + std::to_string(static_cast<int>(opt.wait_s)) +
@@ -355,7 +399,10 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
           const ControlState x = est.Measure();
           LinkOdometry o;
           o.timestamp_us = now - static_cast<uint64_t>(opt.estimator.latency_s * 1e6);
-          o.p = x.p;
+          // PX4's time sync steps the source clock (forward: a resync; back: an NTP correction).
+          if (flying && fault_active("clock-step-forward", t)) o.timestamp_us += static_cast<uint64_t>(opt.clock_step_s * 1e6);
+          if (flying && fault_active("clock-step-back", t)) o.timestamp_us -= static_cast<uint64_t>(opt.clock_step_s * 1e6);
+          o.p = x.p - local_origin;  // PX4's local frame: its origin is wherever its estimator put it
           o.v = x.v;
           o.q = Quat(x.R);
           o.w = x.w;
@@ -440,6 +487,10 @@ std::string SitlResultJson(const SitlResult& r, const Scenario& s, const SitlOpt
   j["odometry_sent"] = r.odometry_sent;
   j["actuator_msgs"] = r.actuator_msgs;
   j["ignored_commands"] = r.ignored_commands;
+  j["actuator_msgs_after_takeover"] = r.actuator_msgs_after_takeover;
+  if (r.actuator_msgs_after_takeover > 0) j["last_actuator_after_takeover_ms"] = r.last_actuator_after_takeover_ms;
+  j["status_hz"] = opt.status_hz;
+  j["local_origin_m"] = {opt.local_origin_m.x(), opt.local_origin_m.y(), opt.local_origin_m.z()};
   j["overruns"] = r.overruns;
   std::vector<double> l = r.latency_ms;
   nlohmann::ordered_json lat;

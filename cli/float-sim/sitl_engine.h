@@ -23,7 +23,14 @@
 // Faults at scenario time T: odometry-loss (no more odometry), odometry-stale (the sample at T is
 // repeated with its timestamps), odometry-nan (NaN position, velocity and attitude), link-loss
 // (nothing out, nothing in: the last actuator command holds for COM_OF_LOSS_T = 1 s, then
-// PX4's own failsafe would take over and the flight ends).
+// PX4's own failsafe would take over and the flight ends), px4-hold (PX4 switches to Hold:
+// leaves offboard), px4-disarm (PX4 disarms by itself, kill switch), clock-step-forward /
+// clock-step-back (the odometry's source clock steps by clock_step_s, as PX4's time sync does).
+// After px4-hold / px4-disarm the flight ends takeover_watch_s later; actuator commands that
+// still arrive are counted (actuator_msgs_after_takeover).
+// As the real PX4 also: odometry in PX4's local frame (local_origin_m), status at 2 Hz and on
+// change with takeoff_time set from arming (the vehicle is held in the air), and the auto
+// preflight disarm: armed without a running-motor command for preflight_disarm_s.
 #include <map>
 #include <optional>
 #include <string>
@@ -49,7 +56,15 @@ struct SitlOptions {
   int domain = 0;
   px4::Px4Version version = px4::Px4Version::kV1_16;
   Px4OutputMap outputs;  // the vehicle's px4_outputs (the same map the runtime uses)
-  double odometry_hz = 200, status_hz = 10, physics_hz = 1000;
+  // As the real PX4 over uXRCE-DDS: odometry at most 100 Hz (the client polls uORB at 100 Hz;
+  // EKF2 runs faster), vehicle_status at 2 Hz and on every change.
+  double odometry_hz = 100, status_hz = 2, physics_hz = 1000;
+  // PX4's local origin relative to the vehicle's start (m, world z up): wherever its estimator
+  // put it, not the vehicle's position (a resting PX4 SIH vehicle sat 0.84 m below it).
+  Vec3 local_origin_m = Vec3(0.5, -0.3, 0.84);
+  double preflight_disarm_s = 10;  // COM_DISARM_PRFLT: armed without a running-motor command
+  double clock_step_s = 2;         // clock-step-forward / -back faults: the odometry time step
+  double takeover_watch_s = 1;     // px4-hold / px4-disarm: how long to watch for commands after
   double wait_s = 30;        // a runtime must arm and command within this, else an error
   double duration_s = -1;    // < 0: the scenario's duration
   double offboard_loss_s = 1.0;  // PX4 COM_OF_LOSS_T
@@ -82,6 +97,8 @@ struct SitlResult {
   double sim_s = 0, wall_s = 0, wait_s = 0;
   int control_steps = 0;
   long odometry_sent = 0, actuator_msgs = 0, ignored_commands = 0, overruns = 0;
+  long actuator_msgs_after_takeover = 0;     // commands that arrived after PX4 took over
+  double last_actuator_after_takeover_ms = 0;  // the last one's arrival after the take-over
   // Odometry publication -> the actuator command computed from it arriving here (ms).
   std::vector<double> latency_ms;
 };

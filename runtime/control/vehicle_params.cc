@@ -1,6 +1,7 @@
 #include "runtime/control/vehicle_params.h"
 
 #include <cmath>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -84,13 +85,18 @@ class Reader {
 };
 
 constexpr const char* kActionNames[] = {"none", "fallback-linear", "descend", "blind-descent",
-                                       "motors-off"};
+                                       "motors-off", "hand-over"};
+constexpr int kConfigurableActions = 5;  // hand-over is the flight stack's, never configured
 constexpr const char* kKindNames[] = {"odometry-stale", "state-invalid", "state-out-of-range",
-                                     "allocator", "link-loss", "geofence", "operator-stop"};
+                                     "allocator", "link-loss", "geofence", "operator-stop",
+                                     "flight-stack-disarmed", "flight-stack-mode"};
+// The kinds vehicle.json "failsafe.actions" may set (the flight stack's decisions are fixed).
+constexpr int kConfigurableKinds = static_cast<int>(FailsafeKind::kOperatorStop) + 1;
+static_assert(std::size(kKindNames) == static_cast<size_t>(FailsafeKind::kCount));
 
 bool ParseAction(const json& v, FailsafeAction* out) {
   if (!v.is_string()) return false;
-  for (int i = 0; i < 5; ++i)
+  for (int i = 0; i < kConfigurableActions; ++i)
     if (v == kActionNames[i]) {
       *out = static_cast<FailsafeAction>(i);
       return true;
@@ -136,8 +142,8 @@ void ParseFailsafe(const json& f, Reader* r, FailsafeParams* fs) {
   }
   if (r->ok() && f.contains("actions")) {
     const json& a = f["actions"];
-    r->Keys(a, "failsafe.actions", std::set<std::string>(std::begin(kKindNames), std::end(kKindNames)));
-    for (int k = 0; r->ok() && k < static_cast<int>(FailsafeKind::kCount); ++k) {
+    r->Keys(a, "failsafe.actions", std::set<std::string>(std::begin(kKindNames), std::begin(kKindNames) + kConfigurableKinds));
+    for (int k = 0; r->ok() && k < kConfigurableKinds; ++k) {
       if (!a.contains(kKindNames[k])) continue;
       FailsafeAction act;
       if (!ParseAction(a[kKindNames[k]], &act) || act == FailsafeAction::kNone)
@@ -195,7 +201,7 @@ void ParsePx4Outputs(const json& o, Reader* r, Px4OutputMap* m) {
 
 const char* ToString(FailsafeAction a) {
   const int i = static_cast<int>(a);
-  return i >= 0 && i < 5 ? kActionNames[i] : "?";
+  return i >= 0 && i < static_cast<int>(std::size(kActionNames)) ? kActionNames[i] : "?";
 }
 const char* ToString(FailsafeKind k) {
   const int i = static_cast<int>(k);

@@ -57,6 +57,8 @@ enum class FailsafeAction : uint8_t {
   kBlindDescent,    // no trusted state: level attitude, hover thrust x blind_thrust_scale,
                     // for blind_descent_s, then motors off
   kMotorsOff,       // motors off, surfaces centred, disarm
+  kHandOver,        // the flight stack has taken over (it left offboard): stop commanding at
+                    // once, send nothing more (no disarm: the flight stack flies the vehicle)
 };
 const char* ToString(FailsafeAction a);
 // The conditions the loop watches, in the order of the README table.
@@ -68,6 +70,10 @@ enum class FailsafeKind : uint8_t {
   kLinkLoss,           // flight-stack peer gone (or no status) for link_timeout_s
   kGeofence,           // position outside [geofence_min_m, geofence_max_m]
   kOperatorStop,       // SIGINT / SIGTERM
+  // The flight stack's own decisions in flight (fixed actions, not configurable):
+  kFlightStackDisarmed,  // it disarmed by itself (PX4: auto preflight / land disarm, a
+                         // failsafe, the pilot): motors-off, nothing more sent
+  kFlightStackMode,      // it left offboard (PX4: Hold, its own failsafe, the pilot): hand-over
   kCount
 };
 const char* ToString(FailsafeKind k);  // "odometry-stale", "state-invalid", ...
@@ -101,6 +107,8 @@ struct FailsafeParams {
       FailsafeAction::kMotorsOff,       // link-loss (PX4's own offboard-loss failsafe acts)
       FailsafeAction::kDescend,         // geofence
       FailsafeAction::kDescend,         // operator-stop (a second signal: motors off)
+      FailsafeAction::kMotorsOff,       // flight-stack-disarmed (fixed)
+      FailsafeAction::kHandOver,        // flight-stack-mode (fixed)
   };
 };
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <limits>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,33 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDeg = M_PI / 180.0;
 constexpr uint64_t kCommandRepeatUs = 500000;  // offboard / arm requests re-sent every 0.5 s
+
+// PX4's names for the raw codes the flight-stack failsafes carry (LinkStatus is in PX4 codes).
+const char* Px4DisarmReason(int r) {
+  static const char* kNames[] = {"transition to standby", "RC stick", "RC switch", "internal command",
+                                 "external command", "mission start", "auto disarm on landing",
+                                 "auto preflight disarming (armed on the ground without taking off)",
+                                 "kill switch", "lockdown", "failure detector", "shutdown", "unit test",
+                                 "RC button"};
+  return r >= 0 && r < static_cast<int>(std::size(kNames)) ? kNames[r] : "unknown reason";
+}
+const char* Px4NavState(int n) {
+  switch (n) {
+    case 0: return "Manual";
+    case 1: return "Altitude";
+    case 2: return "Position";
+    case 3: return "Mission";
+    case 4: return "Hold";
+    case 5: return "Return";
+    case 10: return "Acro";
+    case 12: return "Descend";
+    case 13: return "Termination";
+    case 15: return "Stabilized";
+    case 17: return "Takeoff";
+    case 18: return "Land";
+    default: return "another mode";
+  }
+}
 
 bool Flying(LoopPhase p) {
   return p == LoopPhase::kFly || p == LoopPhase::kDescend || p == LoopPhase::kBlindDescent;
@@ -40,6 +68,15 @@ bool Trim(Allocator* a, const ActuatorLimits& lim, double fz, Vec6* u, std::stri
 }
 
 }  // namespace
+
+const char* ToString(CycleTrigger t) { return t == CycleTrigger::kOdometry ? "odometry" : "clock"; }
+
+bool ParseCycleTrigger(const std::string& s, CycleTrigger* out) {
+  if (s == "odometry") *out = CycleTrigger::kOdometry;
+  else if (s == "clock") *out = CycleTrigger::kClock;
+  else return false;
+  return true;
+}
 
 const char* ToString(LoopPhase p) {
   switch (p) {
@@ -200,7 +237,29 @@ void RuntimeLoop::Escalate(FailsafeAction a, uint64_t now) noexcept {
   }
 }
 
-void RuntimeLoop::Fire(FailsafeKind k, uint64_t now) noexcept {
+void RuntimeLoop::TakeOff(uint64_t scheduled_us) noexcept {
+  // t = 0 of the reference at this cycle; the world's origin from where the vehicle is now.
+  phase_ = LoopPhase::kFly;
+  t0_us_ = scheduled_us;
+  flew_ = true;
+  ControlReference r0;
+  cfg_.reference.Sample(0.0, &r0);
+  const Vec3 p_link = odom_.p + origin_;
+  origin_ = status_.airborne ? Vec3(p_link - r0.p) : Vec3(p_link - Vec3(r0.p.x(), r0.p.y(), 0.0));
+  odom_.p = p_link - origin_;
+  sum_.have_origin = true;
+  sum_.origin_airborne = status_.airborne;
+  sum_.origin = origin_;
+  ControlState x;
+  x.p = odom_.p;
+  x.v = odom_.v;
+  x.R = odom_.q.normalized().toRotationMatrix();
+  x.w = odom_.w;
+  ctrl_.Reset(x, u_hover_);
+  u_prev_ = u_hover_;
+}
+
+void RuntimeLoop::Fire(FailsafeKind k, uint64_t now, int detail) noexcept {
   const int ki = static_cast<int>(k);
   FailsafeAction act = cfg_.params.failsafe.action[ki];
   if (k == FailsafeKind::kAllocator) {
@@ -214,7 +273,7 @@ void RuntimeLoop::Fire(FailsafeKind k, uint64_t now) noexcept {
   fired_[ki] = true;
   active_kind_ = ki;
   if (sum_.failsafes.size() < sum_.failsafes.capacity())
-    sum_.failsafes.push_back(FailsafeEvent{k, RefTime(now), act});
+    sum_.failsafes.push_back(FailsafeEvent{k, RefTime(now), act, detail});
   Escalate(act, now);
 }
 
@@ -302,11 +361,23 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   LinkOdometry o;
   bool invalid_sample = false;
   odom_fresh_ = false;
-  if (link_->PollOdometry(&o) && (!have_odom_ || o.timestamp_us > odom_.timestamp_us)) {
+  // New = another source timestamp than the last sample's (a repeat is stale). The source clock
+  // may step either way; a step is counted, the sample is kept.
+  if (link_->PollOdometry(&o) && (last_odom_rx_ == 0 || o.timestamp_us != last_odom_ts_)) {
+    if (last_odom_rx_ != 0) {
+      const double dts = static_cast<double>(o.timestamp_us) - static_cast<double>(last_odom_ts_);
+      const double drx = static_cast<double>(o.received_us) - static_cast<double>(last_odom_rx_);
+      if (std::abs(dts - drx) > 1e5) ++sum_.odometry_time_steps;
+    }
+    last_odom_ts_ = o.timestamp_us;
+    last_odom_rx_ = o.received_us;
+    ++sum_.odometry_samples;
     if (OdometryValid(o)) {
+      o.p -= origin_;
       odom_ = o;
       have_odom_ = odom_fresh_ = true;
       last_odom_new_us_ = now;
+      if (Flying(phase_)) ++flight_odom_samples_;
     } else {
       invalid_sample = true;
     }
@@ -335,7 +406,12 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
         rate_window_us_ = now;
         rate_count_ = 0;
       } else if (startup_over) {
-        Refuse("link not up: no flight-stack peer matched within failsafe.startup_timeout_s");
+        char seen[200];
+        link_->Describe(seen, sizeof seen);
+        std::snprintf(reason_buf_, sizeof reason_buf_,
+                      "link not up: no flight-stack peer matched within failsafe.startup_timeout_s%s%s",
+                      seen[0] ? ": " : "", seen);
+        Refuse(reason_buf_);
       }
       break;
     case LoopPhase::kWaitOdometry:
@@ -377,17 +453,7 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
         if (!status_.offboard) {
           enter(LoopPhase::kRequestOffboard);
         } else if (status_.armed) {
-          // Take-off: t = 0 of the reference at this cycle.
-          phase_ = LoopPhase::kFly;
-          t0_us_ = scheduled_us;
-          flew_ = true;
-          ControlState x;
-          x.p = odom_.p;
-          x.v = odom_.v;
-          x.R = odom_.q.normalized().toRotationMatrix();
-          x.w = odom_.w;
-          ctrl_.Reset(x, u_hover_);
-          u_prev_ = u_hover_;
+          TakeOff(scheduled_us);
         } else if (last_command_sent_us_ == 0 || now - last_command_sent_us_ >= kCommandRepeatUs) {
           link_->SendCommand(LinkCommand::kArm, now);
           last_command_sent_us_ = now;
@@ -413,6 +479,11 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
       mode_ = FailsafeAction::kMotorsOff;
     } else if (stops >= 1) {
       Fire(FailsafeKind::kOperatorStop, now);
+    }
+    // The flight stack's own decisions first: they end the commanding whatever else happens.
+    if (have_status_ && mode_ < FailsafeAction::kMotorsOff) {
+      if (!status_.armed) Fire(FailsafeKind::kFlightStackDisarmed, now, status_.disarm_reason);
+      else if (!status_.offboard) Fire(FailsafeKind::kFlightStackMode, now, status_.nav_state);
     }
     if (now - last_link_ok_us_ > link_timeout_us) Fire(FailsafeKind::kLinkLoss, now);
     if (now - last_odom_new_us_ > odom_timeout_us) Fire(FailsafeKind::kOdometryStale, now);
@@ -440,7 +511,7 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
         cmd_.motors_off = false;
       }
     }
-    if (mode_ == FailsafeAction::kMotorsOff) phase_ = LoopPhase::kDone;
+    if (mode_ >= FailsafeAction::kMotorsOff) phase_ = LoopPhase::kDone;
   }
   const bool log_this = Flying(phase_) || (phase_ == LoopPhase::kDone && flew_);
   if (phase_ == LoopPhase::kDone || phase_ == LoopPhase::kRefused) {
@@ -452,13 +523,16 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   }
 
   // Outputs: heartbeat from the heartbeat phase on; actuators only while in offboard.
-  const bool streaming = phase_ >= LoopPhase::kHeartbeat && phase_ != LoopPhase::kRefused;
+  // Once the flight stack has disarmed or left offboard, nothing more goes out.
+  const bool taken_over = mode_ == FailsafeAction::kHandOver ||
+                          fired_[static_cast<int>(FailsafeKind::kFlightStackDisarmed)];
+  const bool streaming = phase_ >= LoopPhase::kHeartbeat && phase_ != LoopPhase::kRefused && !taken_over;
   if (streaming && phase_ != LoopPhase::kDone) link_->PublishOffboardHeartbeat(now);
   const uint64_t t_pub = clock_->NowUs();
   cmd_.timestamp_us = t_pub;
   cmd_.sample_us = odom_.timestamp_us;  // the odometry this command was computed from (latency)
   if (streaming && have_status_ && status_.offboard) link_->PublishActuators(cmd_);
-  if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_) {
+  if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_ && !taken_over) {
     link_->SendCommand(LinkCommand::kDisarm, t_pub);
     disarm_sent_ = true;
   }
@@ -472,7 +546,9 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   cycle_h_.Add(cycle_us);
   jitter_h_.Add(std::abs(jitter_us));
   double latency_us = kNaN;
-  if (computed_ && have_odom_) {
+  // Odometry-to-command latency: of each sample's first command (a reused sample is no new
+  // measurement; clock and odometry triggers are compared on the same footing).
+  if (computed_ && odom_fresh_) {
     latency_us = static_cast<double>(t_pub) - static_cast<double>(odom_.received_us);
     latency_h_.Add(latency_us);
   }
@@ -529,6 +605,35 @@ const LoopSummary& RuntimeLoop::Run() {
   std::string report = "SCHED_OTHER (real-time scheduling not requested)";
   if (cfg_.realtime) TryRealtimeScheduling(cfg_.realtime_priority, &report);
   sum_.scheduling = report;
+  const bool by_odometry = cfg_.trigger == CycleTrigger::kOdometry && link_->SignalsOdometry();
+  sum_.trigger = ToString(by_odometry ? CycleTrigger::kOdometry : CycleTrigger::kClock);
+  if (by_odometry) {
+    // A cycle when a new sample arrives, no sooner than half a period after the last cycle (a
+    // faster stream is picked up at that time) and at the latest 1.5 periods after it (the
+    // watchdog: the failsafes run without odometry too).
+    uint64_t prev = clock_->NowUs();
+    bool go = Cycle(prev);
+    while (go) {
+      const uint64_t watchdog = prev + period_us_ + period_us_ / 2;
+      uint64_t t = watchdog;
+      if (link_->WaitOdometry(clock_, watchdog)) {
+        t = clock_->NowUs();
+        const uint64_t earliest = prev + period_us_ / 2;
+        if (t < earliest) {
+          clock_->SleepUntilUs(earliest);
+          t = earliest;
+        }
+      } else {
+        ++sum_.watchdog_cycles;
+      }
+      // A cycle that overran the watchdog: start from now, not from the missed instant.
+      const uint64_t now = clock_->NowUs();
+      if (now > t + period_us_) t = now;
+      prev = t;
+      go = Cycle(t);
+    }
+    return Finish();
+  }
   // Cycles on the period grid of the loop clock (the simulator's control instants, too).
   uint64_t next = (clock_->NowUs() + period_us_ - 1) / period_us_ * period_us_;
   clock_->SleepUntilUs(next);
@@ -561,6 +666,11 @@ const LoopSummary& RuntimeLoop::Finish() {
   sum_.alloc_share = sum_.flight_cycles ? alloc_share_sum_ / static_cast<double>(sum_.flight_cycles) : 0.0;
   sum_.flight_s = flew_ && started_ ? std::max(0.0, RefTime(clock_->NowUs())) : 0.0;
   if (refuse_reason_) sum_.reason = refuse_reason_;
+  if (sum_.trigger.empty()) sum_.trigger = ToString(CycleTrigger::kClock);  // Cycle() driven by the caller
+  char seen[200];
+  link_->Describe(seen, sizeof seen);
+  sum_.link = seen;
+  sum_.odometry_rate_hz = sum_.flight_s > 0 ? static_cast<double>(flight_odom_samples_) / sum_.flight_s : 0.0;
   if (sum_.status == "not-run" || sum_.status.empty()) {
     bool stop_only = !sum_.failsafes.empty();
     for (const FailsafeEvent& e : sum_.failsafes) stop_only &= e.kind == FailsafeKind::kOperatorStop;
@@ -569,6 +679,11 @@ const LoopSummary& RuntimeLoop::Finish() {
       sum_.status = "failsafe";
       const FailsafeEvent& e = sum_.failsafes.front();
       sum_.reason = std::string(ToString(e.kind)) + " -> " + ToString(e.action);
+      if (e.kind == FailsafeKind::kFlightStackDisarmed)
+        sum_.reason += std::string(" (the flight stack disarmed: ") + Px4DisarmReason(e.detail) + ")";
+      else if (e.kind == FailsafeKind::kFlightStackMode)
+        sum_.reason += std::string(" (the flight stack left offboard for ") + Px4NavState(e.detail) +
+                       ", nav_state " + std::to_string(e.detail) + ")";
     } else if (phase_ == LoopPhase::kDone) {
       sum_.status = "success";
     } else {
@@ -588,8 +703,12 @@ std::string LoopSummaryJson(const LoopSummary& s) {
   j["cycle_us"] = {{"p50", s.cycle_p50_us}, {"p99", s.cycle_p99_us}, {"max", s.cycle_max_us}};
   j["alloc_share"] = s.alloc_share;
   nlohmann::ordered_json f = nlohmann::ordered_json::array();
-  for (const FailsafeEvent& e : s.failsafes)
-    f.push_back({{"kind", ToString(e.kind)}, {"t_detect_s", e.t_detect_s}, {"action", ToString(e.action)}});
+  for (const FailsafeEvent& e : s.failsafes) {
+    nlohmann::ordered_json fe = {{"kind", ToString(e.kind)}, {"t_detect_s", e.t_detect_s}, {"action", ToString(e.action)}};
+    if (e.kind == FailsafeKind::kFlightStackDisarmed) fe["disarm_reason"] = e.detail, fe["detail"] = Px4DisarmReason(e.detail);
+    if (e.kind == FailsafeKind::kFlightStackMode) fe["nav_state"] = e.detail, fe["detail"] = Px4NavState(e.detail);
+    f.push_back(fe);
+  }
   j["failsafes"] = f;
   j["alloc_share_max"] = s.alloc_share_max;
   j["jitter_us"] = {{"p50", s.jitter_p50_us}, {"p99", s.jitter_p99_us}, {"max", s.jitter_max_us}};
@@ -599,6 +718,15 @@ std::string LoopSummaryJson(const LoopSummary& s) {
   j["scheduling"] = s.scheduling;
   j["log_rows"] = s.log_rows;
   j["log_rows_dropped"] = s.log_rows_dropped;
+  j["cycle_trigger"] = s.trigger;
+  j["watchdog_cycles"] = s.watchdog_cycles;
+  j["odometry_samples"] = s.odometry_samples;
+  j["odometry_rate_hz"] = s.odometry_rate_hz;
+  j["odometry_time_steps"] = s.odometry_time_steps;
+  if (s.have_origin)
+    j["origin"] = {{"m", {s.origin.x(), s.origin.y(), s.origin.z()}},
+                   {"armed", s.origin_airborne ? "in the air (reference start)" : "on the ground"}};
+  if (!s.link.empty()) j["link"] = s.link;
   return j.dump(2) + "\n";
 }
 

@@ -1,7 +1,24 @@
 #pragma once
 // The vehicle's 100 Hz loop (float-runtime): odometry from the flight stack -> geometric
-// controller (+ L1) -> allocator (model.json) -> actuator commands, on absolute-time sleeps,
-// with the start-up state machine, the failsafes and the per-cycle log.
+// controller (+ L1) -> allocator (model.json) -> actuator commands, with the start-up state
+// machine, the failsafes and the per-cycle log. A cycle runs when a new odometry sample arrives
+// (CycleTrigger::kOdometry: at most one per half period, the fixed clock as the watchdog: a
+// cycle at the latest 1.5 periods after the last) or on the fixed clock's absolute-time sleeps
+// (kClock).
+//
+// Frames: the reference and the geofence are relative to where the vehicle armed. At take-off
+// the loop fixes the origin of its world in the flight stack's local frame: a vehicle that arms
+// on the ground (LinkStatus::airborne false) has the reference's start (x0, y0) above it and
+// z = 0 at its height; one held in the air (the simulators) is at the reference's start pose.
+// Every position the loop uses, logs and fences is in that world.
+//
+// The flight stack's own decisions end the loop's commanding at once: disarmed by itself
+// (flight-stack-disarmed: motors off, nothing more sent) or out of offboard (flight-stack-mode:
+// hand-over, nothing more sent, no disarm).
+//
+// Odometry time: a sample is new when its source timestamp differs from the last one (a repeat
+// is stale); the source clock may step either way (PX4's time sync, an NTP correction on the
+// companion): a step is counted, never a reason to drop samples.
 //
 //   wait-link -> wait-odometry (at >= failsafe.odometry_rate_min_hz over 1 s) -> heartbeat
 //   (offboard_control_mode streamed for failsafe.heartbeat_s) -> request-offboard -> arming
@@ -46,6 +63,10 @@ enum class LoopPhase : uint8_t {
 };
 const char* ToString(LoopPhase p);
 
+enum class CycleTrigger : uint8_t { kClock, kOdometry };
+const char* ToString(CycleTrigger t);  // "clock", "odometry"
+bool ParseCycleTrigger(const std::string& s, CycleTrigger* out);
+
 using AllocatorMaker = std::function<std::unique_ptr<Allocator>(
     const std::string& backend, const ModelFile& model, const AllocatorConfig& config, std::string* error)>;
 
@@ -63,6 +84,7 @@ struct LoopConfig {
   std::string log_path;           // empty: no flight log
   LogWriterOptions log;
   std::vector<std::string> log_comments;
+  CycleTrigger trigger = CycleTrigger::kOdometry;  // what starts a cycle in Run()
   bool realtime = false;         // try SCHED_FIFO + mlockall in Run()
   int realtime_priority = 80;
   // Operator stop requests (SIGINT/SIGTERM handler increments it): 1 = the operator-stop
@@ -74,6 +96,7 @@ struct FailsafeEvent {
   FailsafeKind kind = FailsafeKind::kCount;
   double t_detect_s = 0;  // seconds from the start of the reference
   FailsafeAction action = FailsafeAction::kNone;
+  int detail = -1;  // flight-stack kinds: PX4's disarm reason / nav_state (raw), else -1
 };
 
 struct LoopSummary {
@@ -88,6 +111,14 @@ struct LoopSummary {
   double flight_s = 0;
   uint64_t log_rows = 0, log_rows_dropped = 0;
   std::vector<FailsafeEvent> failsafes;
+  std::string trigger;                     // "odometry" | "clock"
+  std::string link;                        // VehicleLink::Describe() at the end
+  uint64_t odometry_samples = 0;           // new samples received (whole run)
+  double odometry_rate_hz = 0;             // new samples per second in flight
+  uint64_t odometry_time_steps = 0;        // source clock steps (> 0.1 s off the arrival times)
+  uint64_t watchdog_cycles = 0;            // odometry trigger: cycles run by the watchdog
+  bool have_origin = false, origin_airborne = false;
+  Vec3 origin = Vec3::Zero();              // the loop's world origin in the link's frame (m)
 };
 // The summary JSON of DESIGN.md ("float-runtime ... --json FILE"), plus extensions.
 std::string LoopSummaryJson(const LoopSummary& s);
@@ -114,7 +145,8 @@ class RuntimeLoop {
   bool using_fallback() const { return use_fallback_; }
 
  private:
-  void Fire(FailsafeKind k, uint64_t now) noexcept;
+  void Fire(FailsafeKind k, uint64_t now, int detail = -1) noexcept;
+  void TakeOff(uint64_t scheduled_us) noexcept;
   void Escalate(FailsafeAction a, uint64_t now) noexcept;
   void Refuse(const char* reason) noexcept;
   bool OdometryValid(const LinkOdometry& o) const noexcept;
@@ -141,6 +173,8 @@ class RuntimeLoop {
   LinkStatus status_;
   bool have_odom_ = false, have_status_ = false, odom_fresh_ = false;
   uint64_t last_odom_new_us_ = 0, last_link_ok_us_ = 0, rate_window_us_ = 0;
+  uint64_t last_odom_ts_ = 0, last_odom_rx_ = 0, flight_odom_samples_ = 0;
+  Vec3 origin_ = Vec3::Zero();  // subtracted from every odometry position (set at take-off)
   int rate_count_ = 0;
   double measured_rate_hz_ = 0;
   // Failsafe state.

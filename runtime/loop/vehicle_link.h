@@ -10,7 +10,10 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cstddef>
 #include <cstdint>
+
+#include "runtime/loop/loop_clock.h"
 
 namespace flt {
 
@@ -31,8 +34,13 @@ struct LinkStatus {
   bool armed = false;
   bool offboard = false;      // nav_state == NAVIGATION_STATE_OFFBOARD
   bool failsafe = false;      // the flight stack's own failsafe is active
+  // Airborne as the flight stack judges it (PX4: takeoff_time != 0, set when its land detector
+  // saw the take-off since arming). A vehicle that arms on the ground reports false; the
+  // simulators, which hold the vehicle in the air at the reference's start, report true.
+  bool airborne = false;
   uint8_t nav_state = 0;      // raw, for the log
   uint8_t arming_state = 0;   // raw, for the log
+  uint8_t disarm_reason = 0;  // raw (PX4: latest_disarming_reason, arm_disarm_reason_t)
 };
 
 // What the loop commands. u in physical units; motors_off = rotors stopped (PX4: NaN motors).
@@ -79,6 +87,19 @@ class VehicleLink {
   virtual bool SendCommand(LinkCommand c, uint64_t now_us) noexcept = 0;
   // PX4: actuator_motors + actuator_servos. The loop publishes them only while in offboard.
   virtual bool PublishActuators(const LinkActuators& a) noexcept = 0;
+  // Odometry-driven cycles: returns true as soon as a sample not yet polled has arrived, false
+  // once `clock` reaches deadline_us without one. A link that cannot tell arrival (the default,
+  // SignalsOdometry() false) sleeps to the deadline; the loop then runs on its fixed clock.
+  virtual bool SignalsOdometry() const noexcept { return false; }
+  virtual bool WaitOdometry(LoopClock* clock, uint64_t deadline_us) noexcept {
+    clock->SleepUntilUs(deadline_us);
+    return false;
+  }
+  // What the link sees of its peer, one line (PX4: the release detected, the topics matched
+  // and missing), for the refusal message and the summary. Writes at most cap bytes.
+  virtual void Describe(char* buf, size_t cap) const noexcept {
+    if (cap > 0) buf[0] = '\0';
+  }
 };
 
 }  // namespace flt

@@ -98,6 +98,7 @@ bool SimVehicleLink::PollStatus(LinkStatus* out) noexcept {
   out->armed = armed_;
   out->offboard = offboard_;
   out->failsafe = false;
+  out->airborne = armed_;  // held in the air at the reference's start: airborne once armed
   out->nav_state = offboard_ ? 14 : 2;  // NAVIGATION_STATE_OFFBOARD / POSCTL
   out->arming_state = armed_ ? 2 : 1;   // ARMING_STATE_ARMED / STANDBY
   return true;

@@ -17,7 +17,12 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <semaphore.h>
+#include <time.h>
+
+#include <cerrno>
 #include <condition_variable>
+#include <cstdio>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -36,6 +41,10 @@ namespace {
 
 namespace dds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
+
+// One size for the status type on every topic and release (a participant registers the type
+// once for both status topics), with room for a sender that pads the payload to 4 bytes.
+constexpr size_t kStatusTypeSize = kEncapsulationBytes + 82 + 4;
 
 // One message type on the wire: our codec (px4_msgs.cc) behind Fast-DDS's TopicDataType.
 template <typename T>
@@ -80,10 +89,12 @@ struct Slot {
   bool fresh = false;
   uint64_t received_us = 0, count = 0;
   std::atomic<uint64_t> last_us{0};  // received_us, readable without the lock
+  std::atomic<bool> fresh_flag{false};  // `fresh`, readable without the lock
   void Store(const T& v) {
     std::lock_guard<std::mutex> g(mu);
     value = v;
     fresh = true;
+    fresh_flag.store(true);
     received_us = MonotonicUs();
     last_us.store(received_us);
     ++count;
@@ -95,6 +106,7 @@ struct Slot {
     if (received) *received = received_us;
     if (n) *n = count;
     fresh = false;
+    fresh_flag.store(false);
     return true;
   }
 };
@@ -363,16 +375,17 @@ class Outbox {
 // ---- The runtime's end --------------------------------------------------------------------
 class Px4DdsLink final : public VehicleLink {
  public:
-  explicit Px4DdsLink(const Px4LinkOptions& o) : opt_(o) {}
+  explicit Px4DdsLink(const Px4LinkOptions& o) : opt_(o) { sem_init(&odom_sem_, 0, 0); }
   ~Px4DdsLink() override {
     outbox_.reset();  // the writer thread stops before its writers go
     node_.reset();    // endpoints go before the listeners
+    sem_destroy(&odom_sem_);
   }
 
   bool Open(std::string* error) {
     node_ = std::make_unique<Node>();
     if (!node_->Open(opt_.domain_id, opt_.participant_name, error)) return false;
-    const Px4Version v = opt_.version;
+    const Px4Version v = opt_.version.value_or(Px4Version::kV1_15);  // layouts other than status: the same
     offboard_ = node_->AddWriter<OffboardControlMode>(kOffboardControlModeTopic, kOffboardControlModeSize, v, false, &wl_[0], error);
     command_ = offboard_ ? node_->AddWriter<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v, true, &wl_[1], error) : nullptr;
     motors_ = command_ ? node_->AddWriter<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v, false, &wl_[2], error) : nullptr;
@@ -380,15 +393,56 @@ class Px4DdsLink final : public VehicleLink {
     if (!servos_) return false;
     outbox_ = std::make_unique<Outbox>(offboard_, command_, motors_, servos_);
     if (!node_->AddReader<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v, &odom_l_, 1, error)) return false;
-    return node_->AddReader<VehicleStatus>(VehicleStatusTopic(v), VehicleStatusSize(v), v, &status_l_, 1, error) != nullptr;
+    // The status topic of the release asked for, or both (the release is the one PX4 publishes).
+    for (int i = 0; i < 2; ++i) {
+      const Px4Version rv = i == 0 ? Px4Version::kV1_15 : Px4Version::kV1_16;
+      if (opt_.version && *opt_.version != rv) continue;
+      if (!node_->AddReader<VehicleStatus>(VehicleStatusTopic(rv), kStatusTypeSize, rv, &status_l_[i], 1, error)) return false;
+      status_read_[i] = true;
+    }
+    return true;
   }
 
   bool Connected() const noexcept override {
     for (const auto& w : wl_)
       if (w.matched.load() <= 0) return false;
-    if (odom_l_.matched.load() <= 0 || status_l_.matched.load() <= 0) return false;
+    if (odom_l_.matched.load() <= 0 || (status_l_[0].matched.load() <= 0 && status_l_[1].matched.load() <= 0))
+      return false;
     const uint64_t last = std::max(odom_.last_us.load(), status_.last_us.load());
     return last == 0 || MonotonicUs() - last <= static_cast<uint64_t>(opt_.peer_silence_s * 1e6);
+  }
+  bool SignalsOdometry() const noexcept override { return true; }
+  bool WaitOdometry(LoopClock*, uint64_t deadline_us) noexcept override {
+    // deadline_us is CLOCK_MONOTONIC (the loop's MonotonicClock, MonotonicUs()).
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(deadline_us / 1000000u);
+    ts.tv_nsec = static_cast<long>((deadline_us % 1000000u) * 1000u);
+    while (!odom_.fresh_flag.load()) {
+      if (sem_clockwait(&odom_sem_, CLOCK_MONOTONIC, &ts) != 0 && errno != EINTR) break;  // ETIMEDOUT
+    }
+    return odom_.fresh_flag.load();
+  }
+  void Describe(char* buf, size_t cap) const noexcept override {
+    if (cap == 0) return;
+    const int d = detected_.load();
+    if (d != 0) {
+      std::snprintf(buf, cap, "PX4 %s (status on %s), DDS domain %d", ToString(d == 1 ? Px4Version::kV1_15 : Px4Version::kV1_16),
+                    VehicleStatusTopic(d == 1 ? Px4Version::kV1_15 : Px4Version::kV1_16).topic, opt_.domain_id);
+      return;
+    }
+    // Nothing heard yet: the topics without a peer.
+    size_t n = static_cast<size_t>(std::snprintf(buf, cap, "DDS domain %d, no peer on", opt_.domain_id));
+    auto add = [&](const char* what) {
+      if (n < cap) n += static_cast<size_t>(std::snprintf(buf + n, cap - n, " %s", what));
+    };
+    const TopicNames out[4] = {kOffboardControlModeTopic, kVehicleCommandTopic, kActuatorMotorsTopic, kActuatorServosTopic};
+    for (int i = 0; i < 4; ++i)
+      if (wl_[i].matched.load() <= 0) add(out[i].topic);
+    if (odom_l_.matched.load() <= 0) add(kVehicleOdometryTopic.topic);
+    if (status_l_[0].matched.load() <= 0 && status_l_[1].matched.load() <= 0) {
+      if (status_read_[0]) add("rt/fmu/out/vehicle_status (PX4 v1.15)");
+      if (status_read_[1]) add("rt/fmu/out/vehicle_status_v1 (PX4 v1.16)");
+    }
   }
   bool PollOdometry(LinkOdometry* out) noexcept override {
     VehicleOdometry m;
@@ -409,8 +463,10 @@ class Px4DdsLink final : public VehicleLink {
     out->armed = m.arming_state == kArmingStateArmed;
     out->offboard = m.nav_state == kNavStateOffboard;
     out->failsafe = m.failsafe;
+    out->airborne = m.takeoff_time != 0;
     out->nav_state = m.nav_state;
     out->arming_state = m.arming_state;
+    out->disarm_reason = m.latest_disarming_reason;
     return true;
   }
   bool PublishOffboardHeartbeat(uint64_t now_us) noexcept override {
@@ -455,8 +511,22 @@ class Px4DdsLink final : public VehicleLink {
   Px4LinkOptions opt_;
   Slot<VehicleOdometry> odom_;
   Slot<VehicleStatus> status_;  // last_us read by Connected()
-  SlotListener<VehicleOdometry> odom_l_{StoreInto(&odom_)};
-  SlotListener<VehicleStatus> status_l_{StoreInto(&status_)};
+  sem_t odom_sem_;              // posted per odometry sample (WaitOdometry)
+  std::atomic<int> detected_{0};  // status heard on: 1 vehicle_status (v1.15), 2 vehicle_status_v1
+  bool status_read_[2] = {false, false};
+  SlotListener<VehicleOdometry> odom_l_{[this](const VehicleOdometry& m) {
+    odom_.Store(m);
+    sem_post(&odom_sem_);
+  }};
+  SlotListener<VehicleStatus> status_l_[2] = {
+      SlotListener<VehicleStatus>{[this](const VehicleStatus& m) {
+        detected_.store(1);
+        status_.Store(m);
+      }},
+      SlotListener<VehicleStatus>{[this](const VehicleStatus& m) {
+        detected_.store(2);
+        status_.Store(m);
+      }}};
   WriterListener wl_[4];
   std::unique_ptr<Node> node_;
   dds::DataWriter *offboard_ = nullptr, *command_ = nullptr, *motors_ = nullptr, *servos_ = nullptr;
@@ -473,7 +543,7 @@ class FlightStackPeer final : public Px4FlightStackPeer {
     node_ = std::make_unique<Node>();
     if (!node_->Open(domain, "float-sim-px4", error)) return false;
     odom_w_ = node_->AddWriter<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v_, false, &wl_[0], error);
-    status_w_ = odom_w_ ? node_->AddWriter<VehicleStatus>(VehicleStatusTopic(v_), VehicleStatusSize(v_), v_, false, &wl_[1], error) : nullptr;
+    status_w_ = odom_w_ ? node_->AddWriter<VehicleStatus>(VehicleStatusTopic(v_), kStatusTypeSize, v_, false, &wl_[1], error) : nullptr;
     if (!status_w_) return false;
     return node_->AddReader<OffboardControlMode>(kOffboardControlModeTopic, kOffboardControlModeSize, v_, &off_l_, 4, error) &&
            node_->AddReader<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v_, &cmd_l_, 16, error) &&

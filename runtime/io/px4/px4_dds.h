@@ -15,7 +15,11 @@
 // SendCommand calls copy into an outbox that a writer thread drains with DataWriter::write
 // (which allocates), so the loop's calls never allocate (tests/px4_link_test.cc).
 // Clock: received_us is CLOCK_MONOTONIC in microseconds (std::chrono::steady_clock).
+// Odometry-driven cycles: the odometry listener posts a semaphore; WaitOdometry blocks on it
+// (sem_clockwait on CLOCK_MONOTONIC: no allocation, no exception) until a sample not yet polled
+// is there or the deadline passes.
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "runtime/io/px4/px4_msgs.h"
@@ -28,7 +32,9 @@ namespace flt::px4 {
 // own id (or 0) and whose target_component is its own (or 0).
 struct Px4LinkOptions {
   int domain_id = 0;  // 0..232 (UDP port range of the RTPS well-known ports)
-  Px4Version version = Px4Version::kV1_16;
+  // The release whose status topic to read; empty: both (vehicle_status of v1.15 and
+  // vehicle_status_v1 of v1.16), the release detected from the one PX4 publishes.
+  std::optional<Px4Version> version;
   Px4OutputMap outputs;
   uint8_t target_system = 1, target_component = 1;
   uint8_t source_system = 1;

@@ -93,9 +93,9 @@ inline constexpr uint8_t kArmingStateDisarmed = 1, kArmingStateArmed = 2;
 inline constexpr uint8_t kNavStateOffboard = 14;
 inline constexpr uint8_t kNavStatePosctl = 2;
 inline constexpr uint8_t kNavStateAutoLoiter = 4;  // "Hold"
-// latest_disarming_reason (arm_disarm_reason_t): the ones the runtime names.
-inline constexpr uint8_t kDisarmReasonCommandExternal = 3, kDisarmReasonAutoDisarmLand = 5,
-                         kDisarmReasonAutoDisarmPreflight = 6, kDisarmReasonFailsafe = 10;
+// latest_disarming_reason (PX4's arm_disarm_reason_t), the ones float-sim sitl plays.
+inline constexpr uint8_t kDisarmReasonCommandExternal = 4, kDisarmReasonAutoDisarmLand = 6,
+                         kDisarmReasonAutoDisarmPreflight = 7;
 // Every field of the message, in .msg order. v1.15 (topic vehicle_status, 82 bytes) has the two
 // avoidance flags before rc_calibration_in_progress; v1.16 (vehicle_status_v1, 80) does not.
 struct VehicleStatus {
