@@ -10,6 +10,7 @@
 
 #include "runtime/io/px4/px4_dds.h"
 #include "runtime/io/px4/px4_frames.h"
+#include "runtime/loop/loop_clock.h"
 #include "tests/test_util.h"
 
 namespace flt::px4 {
@@ -117,6 +118,78 @@ TEST(Px4Link, BothEndsTalkOnLoopback) {
   ASSERT_TRUE(peer->PublishStatus(vs));
   EXPECT_TRUE(WaitFor([&] { return link->Connected(); }, 2));
 }
+
+// --px4 auto: the runtime reads both status topics and takes the release from the one PX4
+// publishes; before any, Describe() names what is missing. WaitOdometry wakes on a sample and
+// times out without one, allocation-free.
+class Px4LinkAuto : public ::testing::TestWithParam<Px4Version> {};
+
+TEST_P(Px4LinkAuto, DetectsTheReleaseAndWaitsForOdometry) {
+  const Px4Version v = GetParam();
+  const int domain = 180 + static_cast<int>(getpid() % 14) * 2 + (v == Px4Version::kV1_15 ? 0 : 1);
+  std::string error;
+  Px4LinkOptions lo;
+  lo.domain_id = domain;  // version left empty: auto
+  std::unique_ptr<VehicleLink> link = OpenPx4DdsLink(lo, &error);
+  ASSERT_TRUE(link) << error;
+  char seen[256];
+  link->Describe(seen, sizeof seen);
+  EXPECT_NE(std::string(seen).find("rt/fmu/out/vehicle_status (PX4 v1.15)"), std::string::npos) << seen;
+  EXPECT_NE(std::string(seen).find("rt/fmu/out/vehicle_status_v1 (PX4 v1.16)"), std::string::npos) << seen;
+  std::unique_ptr<Px4FlightStackPeer> peer = OpenPx4FlightStackPeer(domain, v, &error);
+  ASSERT_TRUE(peer) << error;
+  ASSERT_TRUE(WaitFor([&] { return link->Connected() && peer->RuntimeMatched(); })) << "no DDS match on loopback";
+  VehicleStatus vs;
+  vs.arming_state = kArmingStateDisarmed;
+  vs.latest_disarming_reason = kDisarmReasonAutoDisarmPreflight;
+  vs.takeoff_time = 0;
+  ASSERT_TRUE(peer->PublishStatus(vs));
+  LinkStatus ls;
+  ASSERT_TRUE(WaitFor([&] { return link->PollStatus(&ls); }));
+  EXPECT_FALSE(ls.armed);
+  EXPECT_FALSE(ls.airborne);
+  EXPECT_EQ(ls.disarm_reason, kDisarmReasonAutoDisarmPreflight);
+  link->Describe(seen, sizeof seen);
+  EXPECT_NE(std::string(seen).find(std::string("PX4 ") + ToString(v)), std::string::npos) << seen;
+  vs.arming_state = kArmingStateArmed;
+  vs.takeoff_time = 5;
+  ASSERT_TRUE(peer->PublishStatus(vs));
+  ASSERT_TRUE(WaitFor([&] { return link->PollStatus(&ls); }));
+  EXPECT_TRUE(ls.airborne);
+
+  ASSERT_TRUE(link->SignalsOdometry());
+  MonotonicClock clock;
+  {
+    test::AllocationGuard g;
+    const uint64_t t0 = MonotonicUs();
+    EXPECT_FALSE(link->WaitOdometry(&clock, t0 + 30000));  // nothing sent: the deadline
+    const uint64_t waited = MonotonicUs() - t0;
+    EXPECT_GE(waited, 29000u);
+    EXPECT_LT(waited, 200000u);
+    EXPECT_EQ(g.count(), 0u);
+  }
+  std::thread sender([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    VehicleOdometry om;
+    om.timestamp_sample = 42;
+    peer->PublishOdometry(om);
+  });
+  const uint64_t t0 = MonotonicUs();
+  const bool got = link->WaitOdometry(&clock, t0 + 2000000);
+  const uint64_t woke = MonotonicUs() - t0;
+  sender.join();
+  EXPECT_TRUE(got);
+  EXPECT_LT(woke, 1000000u);  // woken by the sample, long before the 2 s deadline
+  LinkOdometry o;
+  ASSERT_TRUE(link->PollOdometry(&o));
+  EXPECT_EQ(o.timestamp_us, 42u);
+  EXPECT_FALSE(link->WaitOdometry(&clock, MonotonicUs() + 5000));  // polled: nothing new
+}
+
+INSTANTIATE_TEST_SUITE_P(Releases, Px4LinkAuto, ::testing::Values(Px4Version::kV1_15, Px4Version::kV1_16),
+                         [](const ::testing::TestParamInfo<Px4Version>& i) {
+                           return std::string(i.param == Px4Version::kV1_15 ? "v1_15" : "v1_16");
+                         });
 
 TEST(Px4Link, RefusesADomainOutsideTheRtpsPortRange) {
   Px4LinkOptions lo;

@@ -275,6 +275,18 @@ TEST_P(SitlFault, RuntimeDetectsAndActs) {
   }
   EXPECT_TRUE(found) << p.rt_json.dump(2);
   EXPECT_LT(p.sim_json["max_tilt_deg"].get<double>(), 30.0) << p.sim_json.dump(2);
+  EXPECT_NE(p.rt_json["status"], "success");
+  if (std::string(c.fault).rfind("px4-", 0) == 0) {
+    // PX4 took over: at most the commands already on the wire arrive after it (one cycle and
+    // the transport, < 50 ms), then nothing.
+    EXPECT_LE(p.sim_json["actuator_msgs_after_takeover"].get<int>(), 3) << p.sim_json.dump(2);
+    if (p.sim_json.contains("last_actuator_after_takeover_ms")) {
+      EXPECT_LT(p.sim_json["last_actuator_after_takeover_ms"].get<double>(), 50.0);
+    }
+    bool disarmed_by_runtime = false;
+    for (const auto& e : p.sim_json["events"]) disarmed_by_runtime |= e["kind"] == "disarmed";
+    EXPECT_FALSE(disarmed_by_runtime) << "the runtime sent a disarm after PX4 had taken over";
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -282,13 +294,77 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(FaultCase{"odometry-loss", "odometry-stale", "blind-descent", 0.1, 0},
                       FaultCase{"odometry-stale", "odometry-stale", "blind-descent", 0.1, 1},
                       FaultCase{"odometry-nan", "state-invalid", "blind-descent", 0.02, 2},
-                      FaultCase{"link-loss", "link-loss", "motors-off", 0.3 + px4::Px4LinkOptions().peer_silence_s, 3}),
+                      FaultCase{"link-loss", "link-loss", "motors-off", 0.3 + px4::Px4LinkOptions().peer_silence_s, 3},
+                      // PX4's own decisions, seen on the status sent on change: at once.
+                      FaultCase{"px4-hold", "flight-stack-mode", "hand-over", 0.03, 4},
+                      FaultCase{"px4-disarm", "flight-stack-disarmed", "motors-off", 0.03, 5}),
     [](const ::testing::TestParamInfo<FaultCase>& i) {
       std::string n = i.param.fault;
       for (char& ch : n)
         if (ch == '-') ch = '_';
       return n;
     });
+
+// PX4's time sync steps the odometry's source clock mid-flight (forward: seen on the real
+// SITL as "time jump detected"; back: an NTP correction on the companion): no sample may be
+// discarded, so no stale-odometry failsafe, and the flight lands normally.
+class SitlClockStep : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SitlClockStep, RuntimeKeepsFlying) {
+  std::string why;
+  if (RuntimeMissing(&why)) GTEST_SKIP() << why;
+  test::TempDir dir;
+  const std::string fault = GetParam();
+  const Pair p = FlyPair("long-hover", "--duration 8 --fault " + fault + "@4", "--duration 8",
+                         Domain(fault == "clock-step-back" ? 12 : 13), dir);
+  SKIP_IF_RUNTIME_HAS_NO_DDS(p);
+  ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out << "\n---\n" << p.sim.out;
+  ExpectLandedWithoutFailsafe(p);
+  EXPECT_GE(p.rt_json["odometry_time_steps"].get<int>(), 1) << p.rt_json.dump(2);
+  EXPECT_GT(p.rt_json["odometry_rate_hz"].get<double>(), 80.0) << p.rt_json.dump(2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Directions, SitlClockStep, ::testing::Values("clock-step-forward", "clock-step-back"),
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                           return std::string(i.param) == "clock-step-back" ? std::string("Back") : std::string("Forward");
+                         });
+
+// As the real PX4: armed, but no take-off within COM_DISARM_PRFLT (10 s) -> it disarms by itself
+// with reason auto_disarm_preflight (7), and says so on vehicle_status.
+TEST(SitlE2e, SimulatorDisarmsByItselfWhenArmedWithoutMotorCommands) {
+  const int domain = Domain(14);
+  test::TempDir dir;
+  SimProcess sim;
+  sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --wait 13 --json " + dir.file("x.json"));
+  px4::Px4LinkOptions lo;
+  lo.domain_id = domain;
+  lo.participant_name = "sitl-preflight-client";
+  std::string error;
+  std::unique_ptr<VehicleLink> link = px4::OpenPx4DdsLink(lo, &error);
+  ASSERT_NE(link, nullptr) << error;
+  LinkStatus st;
+  bool armed = false, disarmed = false;
+  uint64_t armed_us = 0, disarmed_us = 0;
+  uint8_t reason = 0;
+  const uint64_t t0 = px4::MonotonicUs();
+  int n = 0;
+  while (px4::MonotonicUs() - t0 < 13000000 && !disarmed) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const uint64_t now = px4::MonotonicUs();
+    if (!link->Connected()) continue;
+    link->PublishOffboardHeartbeat(now);
+    if (++n % 20 == 0 && !armed) link->SendCommand(n < 150 ? LinkCommand::kSetOffboard : LinkCommand::kArm, now);
+    while (link->PollStatus(&st)) {
+      if (st.armed && !armed) armed = true, armed_us = now;
+      if (armed && !st.armed) disarmed = true, disarmed_us = now, reason = st.disarm_reason;
+    }
+  }
+  sim.Join();
+  ASSERT_TRUE(armed) << sim.result.out;
+  ASSERT_TRUE(disarmed) << sim.result.out;
+  EXPECT_EQ(reason, px4::kDisarmReasonAutoDisarmPreflight);
+  EXPECT_NEAR((disarmed_us - armed_us) * 1e-6, 10.0, 0.2);  // + the status on change, 10 ms polls
+}
 
 }  // namespace
 }  // namespace flt

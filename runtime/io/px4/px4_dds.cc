@@ -185,6 +185,10 @@ class Node {
     pq.transport().use_builtin_transports = false;
     auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
     udp->interfaceWhiteList.push_back("127.0.0.1");
+    // Unicast discovery reaches the participants whose ids lie within this range of each
+    // initial peer (Fast-DDS default 4): on a companion with the agent, ROS 2 nodes and tools,
+    // or a process that has made several participants, the fifth would never be found.
+    udp->maxInitialPeersRange = 32;
     pq.transport().user_transports.push_back(udp);
     rtps::Locator_t lo;
     lo.kind = LOCATOR_KIND_UDPv4;
