@@ -2,28 +2,34 @@
 // `float-ident diagnose-flight`: what the simulation (a plant file) gets wrong on a flight log,
 // which physical effect explains it, the plant file extended with it, and the gain.
 //
-// The flight replay (flight_replay.h) gives the residual wrench per axis. Each axis is one
-// problem for the bench diagnosis engine (engine.h, the same engine), whose dictionary holds
-// only flight hypotheses in the forms the physics gives. Each is the sensitivity of the
-// predicted wrench to one plant parameter (so its fitted coefficient is the parameter's change):
-//   rotor_gain[i]      constant thrust gain of rotor i                       (per-rotor gain)
+// The flight replay (flight_replay.h) gives the residual wrench per axis. The pieces, each in
+// its own file:
+//   flight_hypotheses.h  every hypothesis: a plant-file key (or a world change), how it
+//                        perturbs the plant, its sensitivity on the replay (families)
+//   flight_sizing.h      sizes on the replay itself (Gauss-Newton for the nonlinear ones) and
+//                        standard errors from the residual's own autocorrelation
+//   flight_selection.h   per axis the bench diagnosis engine (engine.h) with the hypotheses as
+//                        its dictionary; the extended plant
+//   flight_ambiguity.h   a cause acts on all six axes: alternatives ruled out across the axes,
+//                        the manoeuvre that separates those that remain
+// The hypotheses (each fitted coefficient is the parameter's change):
+//   rotor_gain[i]      constant thrust gain of rotor i, and of both rotors
 //   ground_effect      gain of rotor i changing with h/R: c * exp(-(h/R)/s), s = 0.5, 1, 2, or
 //                      c times the Cheeseman-Bennett increment; written as a table law
 //   drag               linear -c v_j and quadratic -c |v_j| v_j in body airspeed; angular -c w_j
 //   cg_offset_m        torque -c e_j x F of a centre-of-mass offset along body axis j
-//   mass_kg            the measured force scales with the mass (residual -c (a + g), the column
-//                      -F_predicted / m: never the measured acceleration, which shares the
-//                      residual's measurement noise)
-//   motor_tau_s, servo_tau_s   actuator lag (finite-difference sensitivity of the replay), per
-//                      actuator, both motors, both theta servos, both delta servos
+//   mass_kg            the measured force scales with the mass (the column -F_predicted / m:
+//                      never the measured acceleration, which shares the residual's noise)
+//   motor_tau_s, servo_tau_s   actuator lag (secant of the replay), per actuator, both motors,
+//                      both theta servos, both delta servos
+//   events             a mass and a centre-of-mass shift at a time (a payload: no plant key)
 //   time, vbat         conditions without a plant key (a drift; the battery model)
 // Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
 // of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
 // any channel a "# roles:" comment marks as a response) are never causes.
 // Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
 // flight appears in both; rows within the low-pass kernel of a block edge in neither). No
-// finding has an intercept to hide behind: the base is empty. Standard errors: the joint fit's
-// covariance from the residual's own autocorrelation (Newey-West), not white noise.
+// finding has an intercept to hide behind: the base is empty.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>

@@ -1,0 +1,376 @@
+#include "ident/diagnose/flight_hypotheses.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace flt::diagnose {
+
+const char* const kFlightAxis[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+
+std::string FmtG(double v, const char* f) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+Eigen::VectorXd ColOf(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()); }
+
+double RmsOf(const Eigen::VectorXd& v) { return v.size() ? std::sqrt(v.squaredNorm() / v.size()) : 0.0; }
+
+bool ReplaySecant(const FlightContext& ctx, const std::function<void(sim::PlantParams*, double)>& apply, double step,
+                  Eigen::MatrixXd* S, std::string* error) {
+  sim::PlantParams q = ctx.plant;
+  apply(&q, step);
+  FlightReplay r2;
+  if (!ReplayFlight(ctx.log, q, &r2, error, ctx.replay.smooth_hz)) return false;
+  *S = (r2.predicted - ctx.replay.predicted) / step;
+  return true;
+}
+
+namespace {
+
+const char* kXyz[3] = {"x", "y", "z"};
+const char* kRotor[2] = {"upper", "lower"};
+const char* kAct[6] = {"eta1", "eta2", "theta1", "theta2", "delta1", "delta2"};
+
+Eigen::MatrixXd Zero(const FlightContext& c) { return Eigen::MatrixXd::Zero(c.replay.n, 6); }
+
+// GE table nodes (h/R) an extension writes.
+const std::vector<double> kNodes = {0.5, 0.6, 0.75, 0.9, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 12.0};
+
+void ToTable(sim::GroundEffectParams* g) {
+  if (g->law == sim::GroundEffectLaw::kTable) return;
+  sim::GroundEffectParams t = *g;
+  t.law = sim::GroundEffectLaw::kTable;
+  t.h_over_r = kNodes;
+  for (int i = 0; i < 2; ++i) {
+    t.gain[i].clear();
+    for (double x : kNodes) t.gain[i].push_back(g->Gain(i, x * g->rotor_radius_m));
+  }
+  *g = t;
+}
+
+// Per-rotor constant thrust gain and the ground-effect shapes of that rotor.
+bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  const int n = r.n;
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::MatrixXd dG = r.rotor_dgain.middleCols(6 * i, 6);
+    FlightHypothesis g;
+    g.id = std::string("rotor_gain:") + kRotor[i];
+    g.cause = std::string("the ") + kRotor[i] + " rotor gives a different thrust than the plant says (a constant gain)";
+    g.law = std::string("T_") + kRotor[i] + " = (rotor_gain + c) * T";
+    g.unit = "1";
+    g.keys = {"rotor_gain"};
+    g.var = std::string("u_") + kAct[i];
+    g.var_unit = "1";
+    g.S = dG;
+    const int ci = ctx.log.find(g.var);
+    g.x = Eigen::VectorXd(n);
+    for (int k = 0; k < n; ++k) g.x[k] = ctx.log.cols[ci][k];
+    g.apply = [i](sim::PlantParams* q, double c) { q->aero.rotor_gain[i] += c; };
+    g.plausible = 0.5;
+    ps->push_back(g);
+    const double rg = ctx.plant.aero.rotor_gain[i];
+    struct Shape {
+      std::string name, law;
+      std::function<double(double)> f;
+    };
+    std::vector<Shape> shapes;
+    for (double s : {0.5, 1.0, 2.0})
+      shapes.push_back({"exp" + FmtG(s), "gain(h/R) += c * exp(-(h/R)/" + FmtG(s) + ")", [s](double x) { return std::exp(-x / s); }});
+    shapes.push_back({"cheeseman-bennett", "gain(h/R) += c * (1/(1 - (1/(4 h/R))^2) - 1)", [](double x) {
+                        const double k = 1.0 / (4 * std::max(x, 0.5));
+                        return 1.0 / (1.0 - k * k) - 1.0;
+                      }});
+    // Ground-effect shapes only when the rotor came within 3 radii of a surface.
+    int near = 0;
+    for (double x : r.h_over_r[i]) near += x < 3.0;
+    if (near < std::max(20, n / 100)) shapes.clear();
+    for (const Shape& sh : shapes) {
+      FlightHypothesis q;
+      q.id = std::string("ground_effect:") + kRotor[i] + ":" + sh.name;
+      q.cause = std::string("the ground effect on the ") + kRotor[i] + " rotor is not the plant's law: its thrust gain changes with its height over the surface below";
+      q.law = sh.law + " (" + kRotor[i] + " rotor)";
+      q.unit = "1";
+      q.keys = {"ground_effect"};
+      q.plausible = 3.0;
+      q.var = std::string("h_") + kRotor[i] + "/R";
+      q.var_unit = "1";
+      q.S = Zero(ctx);
+      q.x = ColOf(r.h_over_r[i]);
+      for (int k = 0; k < n; ++k) {
+        const double phi = sh.f(r.h_over_r[i][k]);  // beyond a thousandth the shape says nothing
+        q.S.row(k) = dG.row(k) * (phi < 1e-3 ? 0.0 : rg * phi / std::max(r.ge_nominal[i][k], 1e-6));
+      }
+      const auto f = sh.f;
+      q.apply = [i, f](sim::PlantParams* pp, double c) {
+        ToTable(&pp->ground_effect);
+        for (size_t j = 0; j < pp->ground_effect.h_over_r.size(); ++j)
+          pp->ground_effect.gain[i][j] = std::max(0.0, pp->ground_effect.gain[i][j] + c * f(pp->ground_effect.h_over_r[j]));
+      };
+      ps->push_back(q);
+    }
+  }
+  // Both rotors' thrust by one gain (air density, a batch of propellers, the ESCs' calibration).
+  FlightHypothesis g;
+  g.id = "rotor_gain:both";
+  g.cause = "both rotors give a different thrust than the plant says, by one gain (air density, propellers, ESC calibration)";
+  g.law = "T_i = (rotor_gain_i + c) * T_i, both rotors";
+  g.unit = "1";
+  g.keys = {"rotor_gain"};
+  g.var = "u_eta_mean";
+  g.var_unit = "1";
+  g.S = r.rotor_dgain.leftCols(6) + r.rotor_dgain.rightCols(6);
+  const int c1 = ctx.log.find("u_eta1"), c2 = ctx.log.find("u_eta2");
+  g.x = Eigen::VectorXd(n);
+  for (int k = 0; k < n; ++k) g.x[k] = 0.5 * (ctx.log.cols[c1][k] + ctx.log.cols[c2][k]);
+  g.apply = [](sim::PlantParams* q, double c) { q->aero.rotor_gain[0] += c, q->aero.rotor_gain[1] += c; };
+  g.plausible = 0.5;
+  ps->push_back(g);
+  return true;
+}
+
+// Drag per body axis: linear and quadratic in airspeed, and the angular damping.
+bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  for (int j = 0; j < 3; ++j) {
+    FlightHypothesis lin, quad, ang;
+    lin.id = std::string("drag.linear[") + std::to_string(j) + "]";
+    lin.cause = std::string("drag along body ") + kXyz[j] + " is not the plant's (linear in airspeed)";
+    lin.law = std::string("F_") + kXyz[j] + " = -c * v_" + kXyz[j];
+    lin.unit = "N/(m/s)";
+    quad = lin;
+    quad.id = std::string("drag.quadratic[") + std::to_string(j) + "]";
+    quad.cause = std::string("drag along body ") + kXyz[j] + " is not the plant's (quadratic in airspeed)";
+    quad.law = std::string("F_") + kXyz[j] + " = -c * |v_" + kXyz[j] + "| v_" + kXyz[j];
+    quad.unit = "N/(m/s)^2";
+    lin.keys = quad.keys = {"drag"};
+    lin.plausible = quad.plausible = 5.0;
+    lin.var = quad.var = std::string("airspeed_") + kXyz[j];
+    lin.var_unit = quad.var_unit = "m/s";
+    lin.S = quad.S = Zero(ctx);
+    lin.x = quad.x = r.airspeed_body.col(j);
+    for (int k = 0; k < r.n; ++k) {
+      const double v = r.airspeed_body(k, j);
+      lin.S(k, j) = -v;
+      quad.S(k, j) = -std::abs(v) * v;
+    }
+    lin.apply = [j](sim::PlantParams* q, double c) { q->drag.linear[j] = std::max(0.0, q->drag.linear[j] + c); };
+    quad.apply = [j](sim::PlantParams* q, double c) { q->drag.quadratic[j] = std::max(0.0, q->drag.quadratic[j] + c); };
+    ang.id = std::string("drag.angular[") + std::to_string(j) + "]";
+    ang.cause = std::string("rotational damping about body ") + kXyz[j] + " is not the plant's";
+    ang.law = std::string("T_") + kXyz[j] + " = -c * w_" + kXyz[j];
+    ang.unit = "N*m/(rad/s)";
+    ang.keys = {"drag"};
+    ang.plausible = 0.1;
+    ang.var = std::string("w") + kXyz[j];
+    ang.var_unit = "rad/s";
+    ang.S = Zero(ctx);
+    ang.x = r.rates.col(j);
+    for (int k = 0; k < r.n; ++k) ang.S(k, 3 + j) = -r.rates(k, j);
+    ang.apply = [j](sim::PlantParams* q, double c) { q->drag.angular[j] = std::max(0.0, q->drag.angular[j] + c); };
+    ps->push_back(lin);
+    ps->push_back(quad);
+    ps->push_back(ang);
+  }
+  return true;
+}
+
+// The torque -c e_j x F of a centre-of-mass offset along body axis j, from t_from on.
+Eigen::MatrixXd CgTorque(const FlightReplay& r, int j, double t_from) {
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(r.n, 6);
+  for (int k = 0; k < r.n; ++k) {
+    if (r.t[k] < t_from) continue;
+    sim::Vec3 e = sim::Vec3::Zero();
+    e[j] = 1;
+    const sim::Vec3 F = r.aero_force.row(k).transpose();
+    S.row(k).tail<3>() = (-e.cross(F)).transpose();
+  }
+  return S;
+}
+
+// The measured force scales with the mass, m (a + g); a vehicle heavier by c needs c (a + g)
+// more, so the nominal mass's measurement falls short by c (a + g) = c F / m. The column is
+// the predicted force over the mass (the commands through the plant), not the measured
+// acceleration: that carries the measurement's own noise (differentiated estimator
+// velocities), which a regressor must not share with the residual.
+Eigen::MatrixXd MassForce(const FlightContext& ctx, double t_from) {
+  const FlightReplay& r = ctx.replay;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(r.n, 6);
+  for (int k = 0; k < r.n; ++k)
+    if (r.t[k] >= t_from) S.row(k).head<3>() = -r.force_needed.row(k) / ctx.plant.body.mass;
+  return S;
+}
+
+// Centre-of-mass offset and mass.
+bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  for (int j = 0; j < 3; ++j) {
+    FlightHypothesis c;
+    c.id = std::string("cg_offset_m[") + std::to_string(j) + "]";
+    c.cause = std::string("the centre of mass is offset along body ") + kXyz[j] + " from where the plant has it: the rotor forces make a torque about it";
+    c.law = std::string("tau = -c e_") + kXyz[j] + " x F";
+    c.unit = "m";
+    c.keys = {"cg_offset_m"};
+    c.plausible = 0.05;
+    c.var = "F_aero_z";
+    c.var_unit = "N";
+    c.S = CgTorque(r, j, -1e300);
+    c.x = r.aero_force.col(2);
+    c.apply = [j](sim::PlantParams* q, double v) { q->cg_offset[j] += v; };
+    ps->push_back(c);
+  }
+  FlightHypothesis m;
+  m.id = "mass_kg";
+  m.cause = "the vehicle's mass is not the plant's";
+  m.law = "F = (m + c) (a + g)";
+  m.unit = "kg";
+  m.keys = {"mass_kg"};
+  m.plausible = 0.5 * ctx.plant.body.mass;
+  m.var = "accel_z";
+  m.var_unit = "m/s^2";
+  m.S = MassForce(ctx, -1e300);
+  m.x = r.accel_g_body.col(2);
+  m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(0.05, q->body.mass + c); };
+  ps->push_back(m);
+  return true;
+}
+
+// An event: a mass attached (or dropped) at time t_e, on a 0.5 s grid (a payload), and the
+// centre of mass moving at the same time (hung off-centre). A world change: no plant key.
+bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  for (double te = std::ceil(r.t.front() + 1.0); te < r.t.back() - 1.0; te += 0.5) {
+    FlightHypothesis m;
+    m.id = "event:mass@" + FmtG(te) + "s";
+    m.cause = "the mass changes at t = " + FmtG(te) + " s (a payload attached or dropped: a world change, not a plant key)";
+    m.law = "F = (m + c H(t - " + FmtG(te) + ")) (a + g)";
+    m.unit = "kg";
+    m.var = "t";
+    m.var_unit = "s";
+    m.S = MassForce(ctx, te);
+    m.x = ColOf(r.t);
+    m.plausible = ctx.plant.body.mass;
+    ps->push_back(m);
+    for (int j = 0; j < 2; ++j) {
+      FlightHypothesis c;
+      c.id = "event:cg_offset[" + std::to_string(j) + "]@" + FmtG(te) + "s";
+      c.cause = std::string("the centre of mass moves along body ") + kXyz[j] + " at t = " + FmtG(te) + " s (a payload hung off-centre)";
+      c.law = std::string("tau = -c e_") + kXyz[j] + " x F for t >= " + FmtG(te) + " s";
+      c.unit = "m";
+      c.var = "t";
+      c.var_unit = "s";
+      c.S = CgTorque(r, j, te);
+      c.x = ColOf(r.t);
+      c.plausible = 0.05;
+      ps->push_back(c);
+    }
+  }
+  return true;
+}
+
+// Actuator lag, per actuator (and both motors together: two motors of one type, one ESC
+// setting): each motor's thrust follows its commanded thrust through a first-order lag
+// (each servo its commanded deflection). The effect is not linear in the time constant: the
+// sensitivity is the secant of the replay from tau to 2 tau (lags err slow far more often
+// than fast, and a lag that matters is of the order of the nominal), and the size is then
+// refined on the replay itself. Where a rotor's sensitivity shows: its thrust rate on Fz
+// (climb and descent steps), its reaction torque rate on Tz.
+bool LagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
+  const FlightReplay& r = ctx.replay;
+  struct Lag {
+    std::string id, what;
+    std::vector<int> acts;
+  };
+  std::vector<Lag> lags;
+  for (int a = 0; a < 6; ++a)
+    lags.push_back({std::string(a < 2 ? "motor_tau_s[" : "servo_tau_s[") + std::to_string(a < 2 ? a : a - 2) + "]",
+                    std::string(a < 2 ? "the motor of " : "the servo of ") + kAct[a], {a}});
+  lags.push_back({"motor_tau_s[both]", "both motors (eta1 and eta2)", {0, 1}});
+  // ... and each pair of servos of one kind (the upper and lower surface along one axis: the
+  // same servo type, commanded together in a pitch or roll manoeuvre, where one axis's force
+  // cannot tell them apart and a single servo's lag fitted there takes both).
+  lags.push_back({"servo_tau_s[theta]", "both theta servos (theta1 and theta2)", {2, 3}});
+  lags.push_back({"servo_tau_s[delta]", "both delta servos (delta1 and delta2)", {4, 5}});
+  for (const Lag& lg : lags) {
+    auto tau_of = [](sim::PlantParams* q, int a) { return a < 2 ? &q->motor_tau_s[a] : &q->servo_tau_s[a - 2]; };
+    const std::vector<int> acts = lg.acts;
+    auto apply = [acts, tau_of](sim::PlantParams* pp, double c) {
+      for (int a : acts) *tau_of(pp, a) = std::max(1e-3, *tau_of(pp, a) + c);
+    };
+    sim::PlantParams q = ctx.plant;
+    const double d = *tau_of(&q, acts[0]);
+    const bool motor = acts[0] < 2;
+    FlightHypothesis l;
+    if (!ReplaySecant(ctx, apply, d, &l.S, error)) return false;
+    l.id = lg.id;
+    l.cause = lg.what + (acts.size() > 1 ? " respond" : " responds") + " with another lag than the plant's";
+    l.law = motor ? std::string("T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (") +
+                        (acts.size() > 1 ? "eta1 and eta2" : kAct[acts[0]]) + ")"
+                  : std::string("d(s) = d_cmd(s) / (1 + (tau + c) s), first-order lag of the commanded deflection (") +
+                        (acts.size() > 1 ? std::string(kAct[acts[0]]) + " and " + kAct[acts[1]] : std::string(kAct[acts[0]])) + ")";
+    l.unit = "s";
+    l.keys = {motor ? "motor_tau_s" : "servo_tau_s"};
+    l.plausible = 0.3;
+    l.var = acts.size() > 1 ? std::string(motor ? "rate_u_eta_mean" : acts[0] == 2 ? "rate_u_theta_mean" : "rate_u_delta_mean")
+                            : std::string("rate_u_") + kAct[acts[0]];
+    l.var_unit = motor ? "1/s" : "deg/s";
+    l.x = r.act_rate.col(acts[0]);
+    for (size_t i = 1; i < acts.size(); ++i) l.x += r.act_rate.col(acts[i]);
+    l.x /= static_cast<double>(acts.size());
+    l.apply = apply;
+    l.nonlinear = true;
+    l.smoothed = true;  // a difference of two (low-passed) replays
+    ps->push_back(l);
+  }
+  return true;
+}
+
+// Conditions without a plant key: the residual drifts with time or follows the battery.
+bool ConditionFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  auto centred = [&](const std::vector<double>& v) {
+    Eigen::VectorXd c = ColOf(v);
+    return (c.array() - c.mean()).matrix().eval();
+  };
+  std::vector<std::pair<std::string, Eigen::VectorXd>> conds = {{"t", centred(r.t)}};
+  if (ctx.log.find("vbat") >= 0) conds.push_back({"vbat", centred(r.vbat)});
+  for (const auto& [name, v] : conds) {
+    for (int ax = 0; ax < 6; ++ax) {
+      FlightHypothesis g;
+      g.id = "condition:" + name + ":" + kFlightAxis[ax];
+      g.cause = std::string("the residual ") + kFlightAxis[ax] + " follows " + name + " (no plant key models this)";
+      g.law = std::string(kFlightAxis[ax]) + " += c * (" + name + " - mean)";
+      g.unit = ax < 3 ? "N per unit" : "N*m per unit";
+      g.var = name;
+      g.var_unit = name == "t" ? "s" : "V";
+      g.S = Zero(ctx);
+      g.S.col(ax) = v;
+      g.x = v.array() + (name == "t" ? ColOf(r.t).mean() : ColOf(r.vbat).mean());
+      ps->push_back(g);
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+const std::vector<HypothesisFamily>& FlightHypothesisFamilies() {
+  static const std::vector<HypothesisFamily> families = {RotorFamily, DragFamily, MassFamily, EventFamily, LagFamily,
+                                                         ConditionFamily};
+  return families;
+}
+
+std::vector<FlightHypothesis> BuildFlightHypotheses(const FlightContext& ctx, std::string* error) {
+  std::vector<FlightHypothesis> ps;
+  for (const HypothesisFamily& family : FlightHypothesisFamilies())
+    if (!family(ctx, &ps, error)) return {};
+  // Every sensitivity through the low-pass the measured and predicted wrench went through.
+  for (FlightHypothesis& P : ps)
+    if (!P.smoothed) SmoothRows(&P.S, ctx.replay.t, ctx.replay.smooth_hz);
+  return ps;
+}
+
+}  // namespace flt::diagnose
