@@ -50,6 +50,28 @@ static void AddFitCommand(CLI::App& app, int* status) {
       *status = Fail("fit", err);
       return;
     }
+    // Where the log came from (an importer's first comment, "imported from X by float-ident
+    // import ...") and the command that made this file, so the model says how to rebuild it.
+    auto shortest = [](double v) {
+      std::string s;
+      AppendNumber(&s, v);
+      return s;
+    };
+    for (const auto& c : log.comments)
+      if (c.rfind("imported from ", 0) == 0) {
+        res.model.provenance["data_origin"] = c;
+        break;
+      }
+    res.model.provenance["command"] = "float-ident fit " + a->log + " -o " + a->out +
+                                      (a->opt.fit.max_degree != IdentifyOptions{}.fit.max_degree
+                                           ? " --degree " + std::to_string(a->opt.fit.max_degree)
+                                           : "") +
+                                      (a->opt.fit.prune ? "" : " --no-prune") + (a->opt.fit.robust ? " --robust" : "") +
+                                      (a->opt.z_upper_m != IdentifyOptions{}.z_upper_m ||
+                                               a->opt.z_lower_m != IdentifyOptions{}.z_lower_m
+                                           ? " --z-upper " + shortest(a->opt.z_upper_m) + " --z-lower " +
+                                                 shortest(a->opt.z_lower_m)
+                                           : "");
     std::printf("%s: %zu rows", a->log.c_str(), log.rows());
     if (!log.dropped_text_columns.empty()) {
       std::printf(" (text columns ignored:");

@@ -14,8 +14,11 @@ static void AddImportCommand(CLI::App& app, int* status) {
       "Reads the stand's CSV as exported (byte-order mark, CRLF, ',' or ';', trailing separator,\n"
       "units in headers such as \"Thrust (gf)\" or \"ESC signal (us)\", empty servo and text columns).\n"
       "RCbenchmark defaults: Time=t, ESC signal=eta1, Thrust=Fz, Torque=Tz.\n"
+      "Bitcraze stand (weight[g],pwm,vbat[V],rpm1..4,v[V],i[A],p[W]; a whole Crazyflie, four motors at\n"
+      "one PWM): weight/4=Fz (one rotor's thrust, N), pwm/65535=eta1; vbat kept as vbat (condition, the\n"
+      "runtime's vbat), v/i/p as deck_voltage_v (condition), deck_current_a, deck_power_w (responses).\n"
       "--map SRC=DEST adds or replaces one (SRC: header, name, unique prefix, or a sum/difference\n"
-      "like \"T_A+T_B=Fz\"). Conversions: PWM us -> throttle (v - pwm_min)/(pwm_max - pwm_min),\n"
+      "like \"T_A+T_B=Fz\", each term optionally scaled: \"weight/4=Fz\"). Conversions: PWM us -> throttle (v - pwm_min)/(pwm_max - pwm_min),\n"
       "1000..2000 us -> 0..1 by default; % -> /100; RPM -> /--rpm-full; gf/kgf/lbf/ozf -> N; N*mm,\n"
       "kgf*cm, ozf*in, lbf*in -> N*m; rad -> deg; ms -> s. Every other numeric column is kept as an\n"
       "auxiliary channel (sanitized name + unit, e.g. voltage_v; units listed in a comment line), with\n"
@@ -24,6 +27,7 @@ static void AddImportCommand(CLI::App& app, int* status) {
       "The output is re-read as a bench log before it is written, so 'fit' can read it.\n"
       "Examples:\n"
       "  float-ident import rcbenchmark a1_11.csv -o bench.csv\n"
+      "  float-ident import bitcraze cf21_stock2.csv -o bench.csv\n"
       "  float-ident import generic tmotor28_data.csv --map RPM=eta1 --map \"T(N)=Fz\" --map \"Q(Nm)=Tz\" --rpm-full 2500");
   struct Args {
     std::string format, in, out = "bench.csv";
@@ -31,9 +35,10 @@ static void AddImportCommand(CLI::App& app, int* status) {
     bool no_defaults = false;
   };
   auto a = std::make_shared<Args>();
-  cmd->add_option("format", a->format, "rcbenchmark (Tyto/RCbenchmark export) or generic (any delimited table)")
+  cmd->add_option("format", a->format,
+                  "rcbenchmark (Tyto/RCbenchmark export), bitcraze (Bitcraze's Crazyflie stand) or generic (any delimited table)")
       ->required()
-      ->check(CLI::IsMember({"rcbenchmark", "generic"}));
+      ->check(CLI::IsMember({"rcbenchmark", "bitcraze", "generic"}));
   cmd->add_option("export", a->in, "the stand's CSV export")->required()->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", a->out, "bench log to write")->capture_default_str();
   cmd->add_option("--map", a->opt.maps, "SRC=DEST mapping (repeatable)");
@@ -55,6 +60,9 @@ static void AddImportCommand(CLI::App& app, int* status) {
     }
     if (a->format == "rcbenchmark" && res.format != "rcbenchmark")
       std::printf("note: %s does not look like an RCbenchmark export (no 'ESC signal' and 'Thrust'); mapped as given\n",
+                  a->in.c_str());
+    if (a->format == "bitcraze" && res.format != "bitcraze")
+      std::printf("note: %s does not look like a Bitcraze stand log (no 'weight', 'pwm' and 'vbat'); mapped as given\n",
                   a->in.c_str());
     const std::string csv = FormatCsv(res.log, res.comments);
     CsvTable check;

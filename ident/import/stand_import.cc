@@ -1,6 +1,7 @@
 #include "ident/import/stand_import.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -37,6 +38,7 @@ bool IsDeflection(const std::string& d) { return IsInputName(d) && !IsThrottle(d
 struct Term {
   double sign = 1;
   int col = -1;
+  double factor = 1;  // "SRC/4", "SRC*2": applied after the unit conversion
 };
 struct Mapping {
   std::string dest, spec;
@@ -63,6 +65,24 @@ int FindColumn(const StandTable& t, const std::string& key, std::string* error) 
   return -1;
 }
 
+// "weight[g]/4" -> "weight[g]" and 0.25; "x * 2.5" -> "x" and 2.5. False when the term ends in
+// no factor (or in a factor that is not a positive finite number).
+bool SplitFactor(std::string* term, double* factor) {
+  const auto op = term->find_last_of("*/");
+  if (op == std::string::npos || op == 0) return false;
+  std::string num = term->substr(op + 1);
+  while (!num.empty() && num.front() == ' ') num.erase(num.begin());
+  while (!num.empty() && num.back() == ' ') num.pop_back();
+  double k = 0;
+  const auto [p, ec] = std::from_chars(num.data(), num.data() + num.size(), k);
+  if (num.empty() || ec != std::errc() || p != num.data() + num.size() || !(k > 0) || !std::isfinite(k)) return false;
+  *factor = (*term)[op] == '/' ? 1 / k : k;
+  std::string rest = term->substr(0, op);
+  while (!rest.empty() && rest.back() == ' ') rest.pop_back();
+  *term = rest;
+  return true;
+}
+
 bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std::string* error) {
   const auto eq = spec.rfind('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
@@ -87,9 +107,15 @@ bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std:
       *error = "--map '" + spec + "': empty term";
       return false;
     }
-    const int c = FindColumn(t, s, error);
-    if (c < 0) return false;
-    m->terms.push_back({sign, c});
+    double factor = 1;
+    std::string e;
+    int c = FindColumn(t, s, &e);
+    if (c < 0 && SplitFactor(&s, &factor)) c = FindColumn(t, s, &e);
+    if (c < 0) {
+      *error = e;
+      return false;
+    }
+    m->terms.push_back({sign, c, factor});
     cur.clear();
     return true;
   };
@@ -117,13 +143,67 @@ bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std:
 // stand measures: the supply voltage and temperatures are conditions; current, power, speeds,
 // efficiency and any further force or torque reading are outcomes of the command (responses).
 // Unknown columns stay undeclared (diagnose then tests them).
-diagnose::Role StandRole(const StandColumn& c) {
-  const std::string n = Lower(c.name);
+diagnose::Role StandRole(const std::string& column_name) {
+  const std::string n = Lower(column_name);
   auto has = [&](const char* w) { return n.find(w) != std::string::npos; };
   if (has("voltage") || has("temp")) return diagnose::Role::kCondition;
   if (has("current") || has("power") || has("speed") || has("rpm") || has("efficiency") || has("thrust") || has("torque"))
     return diagnose::Role::kResponse;
   return diagnose::Role::kUndeclared;
+}
+
+// What the importer knows of a stand's export: how to recognise it, its default mapping, the
+// names and roles of the channels it keeps, and what the user must know about it.
+struct StandFormat {
+  struct Channel {
+    const char* source;     // the column's name without its unit, lower case
+    const char* name;       // the auxiliary channel it becomes
+    const char* role_word;  // the word StandRole classifies ("voltage", "current", "rpm", ...)
+    bool runtime_vbat;      // the supply voltage the vehicle reads as vbat in flight
+    const char* note;       // what it is, for the log's comments ("" when the name says it)
+  };
+  const char* name;
+  std::vector<const char*> needs;  // column names (lower case, without units) that identify it
+  std::vector<const char*> default_maps;
+  std::vector<Channel> channels;
+  std::vector<const char*> notes;  // comments written into every log of this format
+};
+
+const std::vector<StandFormat>& Formats() {
+  static const std::vector<StandFormat> f = {
+      {"rcbenchmark", {"esc signal", "thrust"}, {"Time=t", "ESC signal=eta1", "Thrust=Fz", "Torque=Tz"}, {}, {}},
+      // Bitcraze's stand (crazyflie-bitcraze-stand/SOURCE.md): a whole Crazyflie on a load cell,
+      // all four motors at one PWM; no time column.
+      {"bitcraze",
+       {"weight", "pwm", "vbat"},
+       {"weight/4=Fz", "pwm/65535=eta1"},
+       {{"vbat", "vbat", "voltage", true,
+         "the Crazyflie's own battery measurement under load (what its flight logs carry as pwr.vbat), V"},
+        {"v", "deck_voltage_v", "voltage", false,
+         "the system-id deck's measurement of the same battery voltage at the deck, V (a condition, not the runtime's vbat)"},
+        {"i", "deck_current_a", "current", false, "the deck's battery current of the whole vehicle (four motors), A"},
+        {"p", "deck_power_w", "power", false, "the deck's electrical power of the whole vehicle, W"}},
+       {"Fz is ONE rotor's thrust: the stand measures the thrust of all four motors at one command "
+        "(weight, grams-force), Fz = weight * 9.80665e-3 / 4 N",
+        "eta1 is the motors' PWM as a fraction of its 16-bit full scale: pwm / 65535",
+        "no time column: the rows are the stand's sequential samples in the order measured (its load cell "
+        "lags a step of the command by tens of samples)"}},
+      {"generic", {}, {}, {}, {}},
+  };
+  return f;
+}
+
+const StandFormat& DetectFormat(const StandTable& t) {
+  for (const auto& f : Formats()) {
+    bool all = true;
+    for (const char* need : f.needs) {
+      bool found = false;
+      for (const auto& c : t.columns) found |= Lower(c.name) == need;
+      all &= found;
+    }
+    if (all) return f;  // "generic" needs nothing: the last, the fallback
+  }
+  return Formats().back();
 }
 
 // Converts source column `c` to the unit of `dest`; the description goes to *how.
@@ -202,23 +282,20 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
   *out = ImportResult{};
   StandTable t;
   if (!ParseStandTable(text, source, &t, error)) return false;
-  bool has_esc = false, has_thrust = false;
-  for (const auto& c : t.columns) {
-    has_esc |= Lower(c.name) == "esc signal";
-    has_thrust |= Lower(c.name) == "thrust";
-  }
-  out->format = has_esc && has_thrust ? "rcbenchmark" : "generic";
+  const StandFormat& format = DetectFormat(t);
+  out->format = format.name;
 
   // Mappings: defaults of the format, replaced by explicit ones with the same destination.
   std::vector<std::string> specs;
   std::set<std::string> explicit_dest;
   for (const auto& s : opt.maps) explicit_dest.insert(s.substr(s.rfind('=') + 1));
-  if (opt.defaults && out->format == "rcbenchmark") {
-    for (const char* d : {"Time=t", "ESC signal=eta1", "Thrust=Fz", "Torque=Tz"}) {
+  if (opt.defaults) {
+    for (const char* d : format.default_maps) {
       const std::string s = d;
       const std::string dest = s.substr(s.rfind('=') + 1);
       std::string e;
-      if (explicit_dest.count(dest) || FindColumn(t, s.substr(0, s.rfind('=')), &e) < 0) continue;
+      Mapping probe;  // a default whose source column this export lacks (Torque) is left out
+      if (explicit_dest.count(dest) || !ParseMapping(t, s, &probe, &e)) continue;
       specs.push_back(s);
     }
   }
@@ -251,6 +328,7 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
   const size_t n = t.rows();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   out->comments.push_back("imported from " + source + " by float-ident import (format " + out->format + ")");
+  for (const char* note : format.notes) out->comments.push_back(note);
   std::vector<std::string> units;
   std::vector<std::pair<std::string, diagnose::Role>> roles;
   std::map<std::string, std::string> runtime_names;
@@ -273,7 +351,14 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
       double scale, offset;
       std::string h;
       if (!ConvertTerm(c, d, opt, &scale, &offset, &h, error)) return false;
-      for (size_t r = 0; r < n; ++r) v[r] += term.sign * (c.values[r] * scale + offset);  // NaN stays NaN
+      for (size_t r = 0; r < n; ++r)
+        v[r] += term.sign * term.factor * (c.values[r] * scale + offset);  // NaN stays NaN
+      if (term.factor != 1) {
+        char f[64];
+        std::snprintf(f, sizeof f, term.factor < 1 ? ", / %.10g" : ", * %.10g",
+                      term.factor < 1 ? 1 / term.factor : term.factor);
+        h += f;
+      }
       how += std::string(how.empty() ? (term.sign < 0 ? "-" : "") : (term.sign < 0 ? " - " : " + ")) + "'" + c.header +
              "': " + h;
       used.insert(term.col);
@@ -310,12 +395,17 @@ bool ImportStandExport(std::string_view text, const std::string& source, const I
       dropped.push_back("'" + c.header + "' (" + (c.kind == StandColumn::kEmpty ? "empty" : "text") + ")");
       continue;
     }
-    std::string name = SanitizeName(c.name) + (c.unit.empty() ? "" : "_" + SanitizeName(c.unit));
+    const StandFormat::Channel* known = nullptr;
+    for (const auto& k : format.channels)
+      if (Lower(c.name) == k.source) known = &k;
+    std::string name = known ? std::string(known->name)
+                             : SanitizeName(c.name) + (c.unit.empty() ? "" : "_" + SanitizeName(c.unit));
     for (int k = 2; names.count(name); ++k) name = SanitizeName(c.name) + "_" + std::to_string(k);
     names.insert(name);
-    roles.push_back({name, StandRole(c)});
+    roles.push_back({name, StandRole(known ? std::string(known->role_word) : c.name)});
     // The stand's supply voltage is what the vehicle reads as vbat in flight.
-    if (Lower(c.name) == "voltage" && UnitKey(c.unit) == "v") runtime_names[name] = "vbat";
+    if (known ? known->runtime_vbat : Lower(c.name) == "voltage" && UnitKey(c.unit) == "v") runtime_names[name] = "vbat";
+    if (known && known->note[0]) out->comments.push_back(name + ": " + known->note);
     out->log.add_column(name, c.values);
     units.push_back(name + " " + (c.unit.empty() ? "(none)" : c.unit) + " ('" + c.header + "')");
   }

@@ -4,7 +4,9 @@
 // Mapping "SRC=DEST": DEST is a canonical column (eta1 eta2 theta1 theta2 delta1 delta2, Fx..Tz,
 // t); SRC names a source column by its full header, its name without the unit, its sanitized
 // name, or a unique prefix of the name (case-insensitive), or a sum/difference of such
-// ("T_A+T_B=Fz", "Q_B-Q_A=Tz"). Every term is converted to DEST's unit first:
+// ("T_A+T_B=Fz", "Q_B-Q_A=Tz"), each term optionally scaled by a positive number ("weight/4=Fz",
+// "pwm/65535=eta1": the factor applies after the unit conversion). Every term is converted to
+// DEST's unit first:
 //   throttle  us (PWM):  (v - pwm_min) / (pwm_max - pwm_min)   (1000..2000 us -> 0..1 by default)
 //             %: v / 100;  RPM: v / rpm_full (only with rpm_full > 0);  no unit: a fraction
 //   force     N, mN, gf/g, kgf/kg, lbf, ozf -> N (1 gf = 9.80665e-3 N)
@@ -12,7 +14,12 @@
 //   deflection deg, rad -> deg;  time s, ms, min -> s
 // Format "rcbenchmark" (Tyto/RCbenchmark; header has "ESC signal" and "Thrust") maps by
 // default Time=t, ESC signal=eta1, Thrust=Fz, Torque=Tz (when present); --map entries replace
-// a default with the same DEST. Every other numeric column is kept as an auxiliary channel
+// a default with the same DEST. Format "bitcraze" (Bitcraze's Crazyflie stand; header
+// weight[g],pwm,vbat[V],rpm1..4,v[V],i[A],p[W]) maps weight/4=Fz (the stand weighs the thrust of
+// four motors at one command; Fz is one rotor's) and pwm/65535=eta1, keeps vbat as "vbat" (the
+// runtime's vbat, a condition), the deck's v/i/p as deck_voltage_v (condition), deck_current_a
+// and deck_power_w (responses), rpm1..4 (responses), and says all of it in comments.
+// Every other numeric column is kept as an auxiliary channel
 // named SanitizeName(name) + "_" + SanitizeName(unit) (e.g. "voltage_v"), its unit recorded in
 // the "# units:" comment. Empty and text columns are dropped and listed in a comment.
 // Roles (DESIGN.md "Channel roles") are written as "# roles: t=condition, voltage_v=condition,
@@ -37,7 +44,7 @@ struct ImportOptions {
 };
 
 struct ImportResult {
-  std::string format;  // "rcbenchmark" or "generic"
+  std::string format;  // "rcbenchmark", "bitcraze" or "generic" (detected from the header)
   CsvTable log;        // canonical columns first, then auxiliaries
   std::vector<std::string> comments;  // provenance, conversions, units, dropped columns
   std::vector<std::string> notes;     // for the user (dropped columns, ...)
