@@ -35,14 +35,9 @@ std::string UnitKey(std::string_view u) {
 bool IsThrottle(const std::string& d) { return d == "eta1" || d == "eta2"; }
 bool IsDeflection(const std::string& d) { return IsInputName(d) && !IsThrottle(d); }
 
-struct Term {
-  double sign = 1;
-  int col = -1;
-  double factor = 1;  // "SRC/4", "SRC*2": applied after the unit conversion
-};
 struct Mapping {
   std::string dest, spec;
-  std::vector<Term> terms;
+  std::vector<ColumnTerm> terms;
   std::string conversion;  // for the comment
 };
 
@@ -95,48 +90,7 @@ bool ParseMapping(const StandTable& t, const std::string& spec, Mapping* m, std:
     *error = "--map '" + spec + "': '" + m->dest + "' is not a canonical column (eta1..delta2, Fx..Tz, t)";
     return false;
   }
-  const std::string src = spec.substr(0, eq);
-  // Split on + and - that separate terms (a '-' inside a name like "T-A" needs the full header).
-  std::string cur;
-  double sign = 1;
-  auto flush = [&]() -> bool {
-    std::string s = cur;
-    while (!s.empty() && s.front() == ' ') s.erase(s.begin());
-    while (!s.empty() && s.back() == ' ') s.pop_back();
-    if (s.empty()) {
-      *error = "--map '" + spec + "': empty term";
-      return false;
-    }
-    double factor = 1;
-    std::string e;
-    int c = FindColumn(t, s, &e);
-    if (c < 0 && SplitFactor(&s, &factor)) c = FindColumn(t, s, &e);
-    if (c < 0) {
-      *error = e;
-      return false;
-    }
-    m->terms.push_back({sign, c, factor});
-    cur.clear();
-    return true;
-  };
-  // A header containing '+'/'-' itself still matches as a whole.
-  std::string tmp;
-  if (FindColumn(t, src, &tmp) >= 0) {
-    m->terms.push_back({1, FindColumn(t, src, &tmp)});
-    return true;
-  }
-  int depth = 0;
-  for (char ch : src) {
-    if (ch == '(') ++depth;
-    if (ch == ')') --depth;
-    if ((ch == '+' || ch == '-') && depth == 0 && !cur.empty()) {
-      if (!flush()) return false;
-      sign = ch == '+' ? 1 : -1;
-      continue;
-    }
-    cur += ch;
-  }
-  return flush();
+  return ParseColumnTerms(t, spec.substr(0, eq), &m->terms, error);
 }
 
 // The role of an auxiliary column the importer keeps (DESIGN.md "Channel roles"), by what the
@@ -254,6 +208,55 @@ bool ConvertTerm(const StandColumn& c, const std::string& dest, const ImportOpti
 }
 
 }  // namespace
+
+bool ParseColumnTerms(const StandTable& t, const std::string& src, std::vector<ColumnTerm>* terms, std::string* error) {
+  terms->clear();
+  // A header containing '+', '-', '*' or '/' itself still matches as a whole.
+  std::string tmp;
+  if (const int whole = FindColumn(t, src, &tmp); whole >= 0) {
+    terms->push_back({1, whole, 1});
+    return true;
+  }
+  // Split on + and - that separate terms (a '-' inside a name like "T-A" needs the full header;
+  // the sign of an exponent, "1e-3", is not a separator).
+  std::string cur;
+  double sign = 1;
+  auto flush = [&]() -> bool {
+    std::string s = cur;
+    while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+    while (!s.empty() && s.back() == ' ') s.pop_back();
+    if (s.empty()) {
+      *error = "'" + src + "': empty term";
+      return false;
+    }
+    double factor = 1;
+    std::string e;
+    int c = FindColumn(t, s, &e);
+    if (c < 0 && SplitFactor(&s, &factor)) c = FindColumn(t, s, &e);
+    if (c < 0) {
+      *error = e;
+      return false;
+    }
+    terms->push_back({sign, c, factor});
+    cur.clear();
+    return true;
+  };
+  int depth = 0;
+  for (size_t i = 0; i < src.size(); ++i) {
+    const char ch = src[i];
+    if (ch == '(' || ch == '[') ++depth;
+    if (ch == ')' || ch == ']') --depth;
+    const bool exponent = i >= 2 && (src[i - 1] == 'e' || src[i - 1] == 'E') && src[i - 2] >= '0' && src[i - 2] <= '9' &&
+                          cur.find_first_of("*/") != std::string::npos;
+    if ((ch == '+' || ch == '-') && depth == 0 && !cur.empty() && !exponent) {
+      if (!flush()) return false;
+      sign = ch == '+' ? 1 : -1;
+      continue;
+    }
+    cur += ch;
+  }
+  return flush();
+}
 
 bool UnitFactor(const std::string& dest, const std::string& unit, double* f) {
   const std::string u = UnitKey(unit);

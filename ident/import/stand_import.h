@@ -53,6 +53,17 @@ struct ImportResult {
 bool ImportStandExport(std::string_view text, const std::string& source, const ImportOptions& opt, ImportResult* out,
                        std::string* error);
 
+// The SRC of a mapping: one column, or a sum/difference of columns, each optionally scaled by a
+// positive number ("T_A+T_B", "weight[g]/4", "x*1e-3"). A column is named by its full header,
+// its name without the unit, its sanitized name (with or without "_unit"), or a unique prefix
+// of the name (case-insensitive). Errors list the table's columns.
+struct ColumnTerm {
+  double sign = 1;
+  int col = -1;
+  double factor = 1;  // applied after the unit conversion
+};
+bool ParseColumnTerms(const StandTable& t, const std::string& src, std::vector<ColumnTerm>* terms, std::string* error);
+
 // Factor that converts a value in `unit` to the canonical unit of `dest` ("N", "N*m", "deg",
 // "s"); false when the unit is unknown for that quantity. Throttles are handled separately.
 bool UnitFactor(const std::string& dest, const std::string& unit, double* factor);
