@@ -135,9 +135,9 @@ inner() {
   ip link set lo up
   # Nothing but loopback may exist here: refuse to start otherwise.
   if ip -o link show | grep -v ': lo:' | grep -q .; then die "namespace has interfaces besides lo"; fi
-  local work="$logdir/px4-work"
+  local work="$logdir/px4-work"  # PX4's working directory: a fresh parameter store per run
+  rm -rf "$work"
   mkdir -p "$work"
-  cp -r "$px4_root/build/px4_sitl_default/rootfs/." "$work/"  # a fresh parameter store per run
   local pids=()
   cleanup() {
     for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
@@ -146,8 +146,8 @@ inner() {
   trap cleanup EXIT
   "$agent_bin" udp4 -p 8888 >"$logdir/agent.log" 2>&1 &
   pids+=($!)
-  (cd "$work" && ROS_DOMAIN_ID="$domain" PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim \
-    exec "$px4_bin/px4" -d "$work/etc" </dev/null) >"$logdir/px4.log" 2>&1 &
+  (ROS_DOMAIN_ID="$domain" PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim \
+    exec "$px4_bin/px4" -d -w "$work" "$px4_root/build/px4_sitl_default/etc" </dev/null) >"$logdir/px4.log" 2>&1 &
   pids+=($!)
   local t=0
   until grep -q "Ready for takeoff" "$logdir/px4.log" 2>/dev/null; do

@@ -98,8 +98,10 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   const double dur = 12.0;
   const int domain = Domain(0);
   SimProcess sim;
+  // The test client flies PX4's local frame as it is (float-runtime puts its origin where the
+  // vehicle armed): a local origin at the vehicle's start.
   sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --duration " +
-            std::to_string(dur) + " --wait 20 --json " + dir.file("sitl.json"));
+            std::to_string(dur) + " --wait 20 --local-origin 0,0,0 --json " + dir.file("sitl.json"));
   sim::ScenarioOptions so;
   so.short_run = true;
   sim::Scenario sc;
