@@ -16,6 +16,8 @@
 #     --log DIR        keep PX4's and the agent's console output there (default: a temp dir,
 #                      printed at the end)
 #     --timeout S      give up if PX4 is not ready for takeoff after S seconds (default 60)
+#     --px4-log        keep PX4's logger running (stopped by default: SIH's lockstep clock
+#                      waits for it, and its disk writes stall PX4 on a busy host)
 #   CMD sees PX4_SITL_BIN (PX4's bin dir: "$PX4_SITL_BIN/px4-commander mode auto:loiter" talks to
 #   the running PX4), PX4_SITL_LOG (PX4's console output, growing) and PX4_SITL_DOMAIN.
 #
@@ -127,9 +129,19 @@ status() {
 }
 
 # Inside the namespace: loopback up, agent, PX4 SIH, wait for "Ready for takeoff", params, CMD.
+sitl_pids=()
+stop_sitl() {
+  for p in "${sitl_pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${sitl_pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$p" 2>/dev/null || true
+  done
+  sitl_pids=()
+}
 inner() {
-  local domain="$1" logdir="$2" timeout="$3" nparams="$4"
-  shift 4
+  trap stop_sitl EXIT
+  local domain="$1" logdir="$2" timeout="$3" keep_log="$4" nparams="$5"
+  shift 5
   local params=("${@:1:$nparams}")
   shift "$nparams"
   ip link set lo up
@@ -138,17 +150,20 @@ inner() {
   local work="$logdir/px4-work"  # PX4's working directory: a fresh parameter store per run
   rm -rf "$work"
   mkdir -p "$work"
-  local pids=()
-  cleanup() {
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-    for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
-  }
-  trap cleanup EXIT
-  "$agent_bin" udp4 -p 8888 >"$logdir/agent.log" 2>&1 &
-  pids+=($!)
+  # Neither keeps the run lock (fd 9); both are stopped however this shell ends.
+  # Real-time scheduling where permitted (root): PX4 SITL sets SCHED_FIFO on its work queues,
+  # but its other threads stay SCHED_OTHER, and SIH's lockstep clock waits for them: on a busy
+  # host PX4's time (and its odometry) stalled for 100 ms every few seconds. Under SCHED_FIFO 10
+  # every PX4 thread that does not set its own policy inherits real time; the agent, which
+  # relays every sample, gets SCHED_FIFO 20. Run the runtime with --realtime for the same reason.
+  local rt_px4=() rt_agent=()
+  if chrt -f 10 true 2>/dev/null; then rt_px4=(chrt -f 10); rt_agent=(chrt -f 20); fi
+  "${rt_agent[@]}" "$agent_bin" udp4 -p 8888 >"$logdir/agent.log" 2>&1 9>&- &
+  sitl_pids+=($!)
   (ROS_DOMAIN_ID="$domain" PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim \
-    exec "$px4_bin/px4" -d -w "$work" "$px4_root/build/px4_sitl_default/etc" </dev/null) >"$logdir/px4.log" 2>&1 &
-  pids+=($!)
+    exec "${rt_px4[@]}" "$px4_bin/px4" -d -w "$work" "$px4_root/build/px4_sitl_default/etc" </dev/null) >"$logdir/px4.log" 2>&1 9>&- &
+  sitl_pids+=($!)
+  local pids=("${sitl_pids[@]}")
   local t=0
   until grep -q "Ready for takeoff" "$logdir/px4.log" 2>/dev/null; do
     sleep 0.5
@@ -156,24 +171,32 @@ inner() {
     kill -0 "${pids[1]}" 2>/dev/null || { tail -20 "$logdir/px4.log" >&2; die "PX4 exited"; }
     [ "$t" -lt $((timeout * 2)) ] || { tail -20 "$logdir/px4.log" >&2; die "PX4 not ready after $timeout s"; }
   done
+  # PX4's logger is one of the components SIH's lockstep clock waits for: its disk writes on a
+  # busy host stalled PX4's time (and the odometry) for ~110 ms every few seconds. The runtime
+  # keeps its own log; --px4-log keeps PX4's ULog (in DIR/px4-work/log).
+  if [ "$keep_log" != 1 ]; then
+    (cd "$work" && "$px4_bin/px4-logger" stop) >>"$logdir/params.log" 2>&1 || die "px4-logger stop failed"
+  fi
   for p in "${params[@]}"; do
     (cd "$work" && "$px4_bin/px4-param" set "${p%%=*}" "${p#*=}") >>"$logdir/params.log" 2>&1 ||
       die "param set $p failed"
   done
   local rc=0
   PX4_SITL_BIN="$px4_bin" PX4_SITL_LOG="$logdir/px4.log" PX4_SITL_DOMAIN="$domain" \
-    PX4_SITL_WORK="$work" "$@" || rc=$?
+    PX4_SITL_WORK="$work" "$@" 9>&- || rc=$?
+  stop_sitl
   return "$rc"
 }
 
 run() {
-  local domain=0 logdir="" timeout=60 params=()
+  local domain=0 logdir="" timeout=60 keep_log=0 params=()
   while [ $# -gt 0 ]; do
     case "$1" in
       --domain) domain="$2"; shift 2 ;;
       --param) params+=("$2"); shift 2 ;;
       --log) logdir="$2"; shift 2 ;;
       --timeout) timeout="$2"; shift 2 ;;
+      --px4-log) keep_log=1; shift ;;
       --) shift; break ;;
       *) die "unknown option $1 (scripts/px4-sitl.sh run [--domain N] [--param N=V] [--log DIR] -- CMD)" ;;
     esac
@@ -188,7 +211,7 @@ run() {
   # by every network namespace: one PX4 at a time on this machine (others wait, at most 10 min).
   exec 9>"${TMPDIR:-/tmp}/float-px4-sitl.lock"
   flock -w 600 9 || die "another PX4 SITL run holds ${TMPDIR:-/tmp}/float-px4-sitl.lock"
-  unshare -n "$0" __inner "$domain" "$logdir" "$timeout" "${#params[@]}" "${params[@]}" "$@" || rc=$?
+  unshare -n "$0" __inner "$domain" "$logdir" "$timeout" "$keep_log" "${#params[@]}" "${params[@]}" "$@" || rc=$?
   exec 9>&-
   echo "px4-sitl: PX4 and agent output in $logdir" >&2
   return "$rc"
@@ -199,5 +222,5 @@ case "${1:-}" in
   status) status ;;
   run) shift; run "$@" ;;
   __inner) shift; inner "$@" ;;
-  *) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
+  *) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
 esac

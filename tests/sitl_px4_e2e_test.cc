@@ -16,7 +16,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -58,18 +60,55 @@ nlohmann::json ReadJson(const std::string& path) {
   return nlohmann::json::parse(text, nullptr, false);
 }
 
-// data/vehicle.json with a shorter start-up timeout (the version refusal need not wait 30 s).
-std::string ParamsWithStartupTimeout(const test::TempDir& dir, double s) {
+// data/vehicle.json for PX4 SITL on a shared host: PX4 SITL's odometry (its clock, in fact:
+// SIH's time advances per loop it gets to run) pauses for ~110 ms a few times in 20 s when the
+// 2 cores are busy (measured: 3 to 6 pauses of 105-112 ms per 20 s with the agent and PX4 at
+// SCHED_FIFO, load 10), so the stale-odometry timeout is 0.3 s here instead of 0.1 s; the
+// printed maximum gap shows what the run had. Optionally a shorter start-up timeout (the
+// version refusal need not wait 30 s).
+std::string SitlParams(const test::TempDir& dir, double startup_timeout_s = -1) {
   nlohmann::json p = ReadJson(std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json");
-  p["failsafe"]["startup_timeout_s"] = s;
-  const std::string path = dir.file("vehicle-short-startup.json");
+  p["failsafe"]["odometry_timeout_s"] = 0.3;
+  p["failsafe"]["link_timeout_s"] = 0.5;
+  if (startup_timeout_s > 0) p["failsafe"]["startup_timeout_s"] = startup_timeout_s;
+  const std::string path = dir.file("vehicle-sitl" + std::to_string(static_cast<int>(startup_timeout_s)) + ".json");
   test::WriteFile(path, p.dump(2));
   return path;
 }
 
+// The longest time between two new odometry samples in flight, from the log's odom_age_ms, ms.
+double MaxOdometryGapMs(const std::string& csv) {
+  const std::string text = test::ReadFile(csv);
+  size_t header = text.find("\nt,");
+  if (text.rfind("t,", 0) == 0) header = 0;
+  else if (header == std::string::npos) return -1;
+  else ++header;
+  const size_t eol = text.find('\n', header);
+  int col = -1, k = 0;
+  for (size_t b = header; b < eol;) {
+    const size_t e = std::min(text.find(',', b), eol);
+    if (text.substr(b, e - b) == "odom_age_ms") col = k;
+    ++k;
+    b = e + 1;
+  }
+  if (col < 0) return -1;
+  double worst = 0;
+  for (size_t b = eol + 1; b < text.size();) {
+    size_t e = text.find('\n', b);
+    if (e == std::string::npos) e = text.size();
+    size_t f = b;
+    for (int i = 0; i < col && f < e; ++i) f = text.find(',', f) + 1;
+    worst = std::max(worst, std::atof(text.c_str() + f));
+    b = e + 1;
+  }
+  return worst;
+}
+
+// --realtime: PX4 SITL's threads and the agent run SCHED_FIFO (scripts/px4-sitl.sh); a runtime
+// left SCHED_OTHER on a busy 2-core host misses odometry for 100 ms (its stale failsafe).
 std::string Runtime(const std::string& params, const std::string& extra) {
   return std::string(FLOAT_BIN_DIR) + "/float-runtime --model " + FLOAT_SOURCE_DIR + "/data/model.json --params " +
-         params + " --reference long-hover --link dds " + extra;
+         params + " --reference long-hover --link dds --realtime " + extra;
 }
 
 // Runs `body` (bash) with PX4 SIH and the agent up, on DDS domain `domain`.
@@ -90,8 +129,8 @@ TEST(Px4SitlE2e, HandshakeInBothCycleModesAndTheVersionRefusal) {
   test::TempDir dir;
   const int d = Domain();
   const std::string dom = " --domain " + std::to_string(d);
-  const std::string params = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
-  const std::string quick = ParamsWithStartupTimeout(dir, 4);
+  const std::string params = SitlParams(dir);
+  const std::string quick = SitlParams(dir, 4);
   // 4 s of reference (PX4 disarms an armed vehicle that has not taken off after 10 s), once on
   // the fixed clock, once odometry-driven; PX4's view of the motors while the second one flies.
   const std::string body =
@@ -120,9 +159,10 @@ TEST(Px4SitlE2e, HandshakeInBothCycleModesAndTheVersionRefusal) {
     EXPECT_TRUE(Contains(j.value("link", ""), "PX4 v1.15")) << j.dump(2);
     // PX4 SIH rests on the ground below its local origin: the flight is relative to where it armed.
     EXPECT_EQ(j["origin"]["armed"], "on the ground") << j.dump(2);
-    std::printf("PX4 SITL, --cycle %s: odometry %.1f Hz (%d samples), latency p50/p99/max %.0f/%.0f/%.0f us, "
-                "watchdog cycles %d, origin z %.2f m, cycle p99 %.0f us\n",
+    std::printf("PX4 SITL, --cycle %s: odometry %.1f Hz (%d samples, max gap %.0f ms, %d source clock steps), "
+                "latency p50/p99/max %.0f/%.0f/%.0f us, watchdog cycles %d, origin z %.2f m, cycle p99 %.0f us\n",
                 mode, j["odometry_rate_hz"].get<double>(), j["odometry_samples"].get<int>(),
+                MaxOdometryGapMs(dir.file(std::string(mode) + ".csv")), j["odometry_time_steps"].get<int>(),
                 j["latency_us"]["p50"].get<double>(), j["latency_us"]["p99"].get<double>(),
                 j["latency_us"]["max"].get<double>(), j["watchdog_cycles"].get<int>(),
                 j["origin"]["m"][2].get<double>(), j["cycle_us"]["p99"].get<double>());
@@ -151,7 +191,7 @@ TEST(Px4SitlE2e, FailsafeRound) {
   test::TempDir dir;
   const int d = Domain();
   const std::string dom = " --domain " + std::to_string(d);
-  const std::string params = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
+  const std::string params = SitlParams(dir);
   const std::string body =
       // 1. PX4 leaves offboard (Hold) 3 s into the flight; then disarm it for the next round.
       Runtime(params, dom + " --duration 30 --json hold.json") + " > hold.out 2>&1 &\nrt=$!\n" +
@@ -163,7 +203,10 @@ TEST(Px4SitlE2e, FailsafeRound) {
       // 3. The runtime stops sending for 2 s (> COM_OF_LOSS_T = 1 s): PX4's offboard-loss failsafe.
       Runtime(params, dom + " --duration 30 --json loss.json") + " > loss.out 2>&1 &\nrt=$!\n" +
       "for i in $(seq 100); do [ \"$(grep -c 'Armed by external' \"$PX4_SITL_LOG\")\" -gt 2 ] && break; sleep 0.1; done\n"
-      "sleep 2; kill -STOP $rt; sleep 2; kill -CONT $rt; wait $rt\n";
+      "sleep 2; kill -STOP $rt; sleep 2; \"$PX4_SITL_BIN/px4-listener\" vehicle_status > frozen.txt 2>&1\n"
+      "kill -CONT $rt; wait $rt\n"
+      "sleep 0.5; \"$PX4_SITL_BIN/px4-listener\" vehicle_status > after.txt 2>&1\n"
+      "exit 0\n";  // each runtime's status is in its JSON
   const Shell r = WithPx4(dir, d, body);
   const std::string px4 = test::ReadFile(dir.file("px4/px4.log"));
   ASSERT_EQ(r.status, 0) << r.out << "\n--- PX4:\n" << px4;
@@ -182,10 +225,17 @@ TEST(Px4SitlE2e, FailsafeRound) {
   EXPECT_EQ(autod.value("disarm_reason", -1), 7);  // auto_disarm_preflight
   EXPECT_NEAR(autod.value("t_detect_s", 0.0), 10.0, 1.0);  // COM_DISARM_PRFLT after arming
   EXPECT_TRUE(Contains(px4, "Disarmed by auto preflight disarming")) << px4;
+  // Frozen 2 s: PX4's offboard-loss failsafe took over (Position mode, failsafe flag; the
+  // user's intention still offboard). The resumed runtime sees the link as lost first (its last
+  // status is 2 s old) or PX4's mode; either way it stops, and it does not disarm PX4.
   const nlohmann::json loss = first_failsafe("loss");
   const std::string kind = loss.value("kind", "");
-  EXPECT_TRUE(kind == "flight-stack-mode" || kind == "flight-stack-disarmed") << loss.dump();
-  EXPECT_TRUE(Contains(px4, "Offboard") || Contains(px4, "offboard")) << px4;
+  EXPECT_TRUE(kind == "link-loss" || kind == "flight-stack-mode" || kind == "flight-stack-disarmed") << loss.dump();
+  EXPECT_TRUE(Contains(px4, "Failsafe activated")) << px4;
+  const std::string frozen = test::ReadFile(dir.file("frozen.txt")), after = test::ReadFile(dir.file("after.txt"));
+  EXPECT_FALSE(Contains(frozen, " nav_state: 14")) << frozen;
+  EXPECT_TRUE(Contains(frozen, "failsafe: True")) << frozen;
+  EXPECT_TRUE(Contains(after, "arming_state: 2")) << "the runtime disarmed PX4 during its failsafe:\n" << after;
   for (const char* name : {"hold", "auto", "loss"}) {
     const nlohmann::json j = ReadJson(dir.file(std::string(name) + ".json"));
     EXPECT_EQ(j.value("status", ""), "failsafe") << name;

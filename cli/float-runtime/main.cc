@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
                  "vehicle_status = v1.15, vehicle_status_v1 = v1.16) | 1.15 | 1.16")
       ->capture_default_str();
   app.add_option("--cycle", cycle,
-                 "what starts a control cycle: odometry (each new sample, at most one per half period, "
+                 "what starts a control cycle: odometry (each new sample, at most one per quarter period, "
                  "the fixed clock as a watchdog at 1.5 periods) | clock (fixed rate, unsynchronised with "
                  "the odometry); links that cannot signal a sample (--link sim) run on the clock")
       ->capture_default_str()

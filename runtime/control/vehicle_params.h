@@ -104,7 +104,8 @@ struct FailsafeParams {
       FailsafeAction::kBlindDescent,    // state-invalid
       FailsafeAction::kDescend,         // state-out-of-range
       FailsafeAction::kFallbackLinear,  // allocator
-      FailsafeAction::kMotorsOff,       // link-loss (PX4's own offboard-loss failsafe acts)
+      FailsafeAction::kMotorsOff,       // link-loss (PX4's own offboard-loss failsafe acts;
+                                        // the loop sends no disarm after it)
       FailsafeAction::kDescend,         // geofence
       FailsafeAction::kDescend,         // operator-stop (a second signal: motors off)
       FailsafeAction::kMotorsOff,       // flight-stack-disarmed (fixed)

@@ -532,7 +532,11 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   cmd_.timestamp_us = t_pub;
   cmd_.sample_us = odom_.timestamp_us;  // the odometry this command was computed from (latency)
   if (streaming && have_status_ && status_.offboard) link_->PublishActuators(cmd_);
-  if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_ && !taken_over) {
+  // No disarm after a link loss either: it would not reach the flight stack, or reach it once
+  // its own offboard-loss failsafe flies the vehicle (seen on PX4: a runtime frozen for 2 s
+  // came back to PX4 in Position mode, failsafe active, and disarmed it).
+  if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_ && !taken_over &&
+      !fired_[static_cast<int>(FailsafeKind::kLinkLoss)]) {
     link_->SendCommand(LinkCommand::kDisarm, t_pub);
     disarm_sent_ = true;
   }
@@ -608,9 +612,10 @@ const LoopSummary& RuntimeLoop::Run() {
   const bool by_odometry = cfg_.trigger == CycleTrigger::kOdometry && link_->SignalsOdometry();
   sum_.trigger = ToString(by_odometry ? CycleTrigger::kOdometry : CycleTrigger::kClock);
   if (by_odometry) {
-    // A cycle when a new sample arrives, no sooner than half a period after the last cycle (a
-    // faster stream is picked up at that time) and at the latest 1.5 periods after it (the
-    // watchdog: the failsafes run without odometry too).
+    // A cycle when a new sample arrives, no sooner than a quarter period after the last cycle
+    // (a burst is picked up at that time; PX4's 100 Hz stream comes unevenly, two samples a few
+    // ms apart, and holding the second for half a period cost 5 ms at the p99) and at the latest
+    // 1.5 periods after it (the watchdog: the failsafes run without odometry too).
     uint64_t prev = clock_->NowUs();
     bool go = Cycle(prev);
     while (go) {
@@ -618,7 +623,7 @@ const LoopSummary& RuntimeLoop::Run() {
       uint64_t t = watchdog;
       if (link_->WaitOdometry(clock_, watchdog)) {
         t = clock_->NowUs();
-        const uint64_t earliest = prev + period_us_ / 2;
+        const uint64_t earliest = prev + period_us_ / 4;
         if (t < earliest) {
           clock_->SleepUntilUs(earliest);
           t = earliest;

@@ -2,7 +2,7 @@
 // The vehicle's 100 Hz loop (float-runtime): odometry from the flight stack -> geometric
 // controller (+ L1) -> allocator (model.json) -> actuator commands, with the start-up state
 // machine, the failsafes and the per-cycle log. A cycle runs when a new odometry sample arrives
-// (CycleTrigger::kOdometry: at most one per half period, the fixed clock as the watchdog: a
+// (CycleTrigger::kOdometry: at most one per quarter period, the fixed clock as the watchdog: a
 // cycle at the latest 1.5 periods after the last) or on the fixed clock's absolute-time sleeps
 // (kClock).
 //
