@@ -1,5 +1,6 @@
 # libFuzzer harnesses for the parsers that read untrusted bytes: Net F/T RDT datagrams, serial
-# F/T and actuator frames, thrust-stand exports, the canonical CSV reader (whole and streaming,
+# F/T and actuator frames, thrust-stand exports, flight logs of other vehicles (NanoBench and
+# generic CSV, Crazyflie uSD, PX4 ULog), the canonical CSV reader (whole and streaming,
 # with the streaming steady-state extraction), the model file, the channel-role
 # comments, the plant file, the vehicle parameters and trajectory CSV, and the PX4 payloads.
 # Built only with clang and -DFLOAT_FUZZ=ON (see scripts/fuzz.sh). The parser sources are
@@ -19,6 +20,15 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/runtime/io/io_fd.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_table.cc
   ${CMAKE_SOURCE_DIR}/ident/import/stand_import.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/frames.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/streams.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/flight_import.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/nanobench.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/cfusd.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/ulog_reader.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/ulog.cc
+  ${CMAKE_SOURCE_DIR}/ident/flightlog/generic.cc
+  ${CMAKE_SOURCE_DIR}/ident/io/progress.cc
   ${CMAKE_SOURCE_DIR}/ident/diagnose/roles.cc
   ${CMAKE_SOURCE_DIR}/ident/io/bench_log.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/csv_table.cc

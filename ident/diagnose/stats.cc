@@ -1,5 +1,6 @@
 #include "ident/diagnose/stats.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -92,6 +93,29 @@ Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorX
   cod.setThreshold(1e-10);
   Eigen::VectorXd c = cod.solve(y);
   return c.cwiseQuotient(scale);
+}
+
+Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag, int* lag_out) {
+  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+  const double ee = e.squaredNorm();
+  int L = std::max(min_lag, 0);
+  if (ee > 0) {
+    const double lim = 2.0 / std::sqrt(std::max(n, 1));
+    int l = 1;
+    for (; l < n / 4; ++l)
+      if (std::abs(e.head(n - l).dot(e.tail(n - l)) / ee) < lim) break;
+    L = std::max(L, l);
+  }
+  L = std::clamp(L, 0, std::max(n / 4, 0));
+  if (lag_out) *lag_out = L;
+  const Eigen::MatrixXd Xe = X.array().colwise() * e.array();
+  Eigen::MatrixXd S = Xe.transpose() * Xe;
+  for (int l = 1; l <= L; ++l) {
+    const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
+    S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
+  }
+  const Eigen::MatrixXd B = (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
+  return B * S * B * (static_cast<double>(n) / std::max(n - p, 1));
 }
 
 }  // namespace flt::diagnose

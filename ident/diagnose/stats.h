@@ -30,4 +30,11 @@ class Projector {
 // Least-squares coefficients of y on C (minimum-norm for rank-deficient C), for prediction.
 Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorXd& y);
 
+// Covariance of the least-squares coefficients of a fit with design X and residual e, from the
+// residual's own autocorrelation (Newey-West: the score's autocovariances up to lag L with
+// Bartlett weights), not white noise. L: the first lag at which the residual's autocorrelation
+// is within its noise (2/sqrt(n)), at least min_lag, at most n/4. *lag_out: the L used.
+Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag = 0,
+                                    int* lag_out = nullptr);
+
 }  // namespace flt::diagnose

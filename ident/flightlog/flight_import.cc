@@ -35,6 +35,32 @@ const std::vector<std::string>& ContractColumns() {
   return c;
 }
 
+std::vector<bool> InAir(const CsvTable& log, const std::vector<std::string>& rotors, double min_command) {
+  const size_t n = log.rows();
+  std::vector<bool> air(n, false);
+  if (!log.has("t") || rotors.empty()) return air;
+  const auto& t = log.col("t");
+  auto on = [&](size_t r) {
+    for (const auto& c : rotors)
+      if (!(log.col(c)[r] > min_command)) return false;
+    return true;
+  };
+  double t_on = INFINITY, t_off = -INFINITY;
+  std::vector<double> ground;
+  for (size_t r = 0; r < n; ++r) {
+    if (on(r)) {
+      t_on = std::min(t_on, t[r]);
+      t_off = std::max(t_off, t[r]);
+    } else if (!std::isfinite(t_on) && log.has("z")) {
+      ground.push_back(log.col("z")[r]);
+    }
+  }
+  const double z0 = !log.has("z") ? std::nan("") : ground.empty() ? log.col("z")[0] : Median(ground);
+  for (size_t r = 0; r < n; ++r)
+    air[r] = on(r) && (std::isfinite(z0) ? log.col("z")[r] > z0 + 0.1 : t[r] >= t_on + 1 && t[r] <= t_off - 1);
+  return air;
+}
+
 FlightSummary Summarise(const CsvTable& log) {
   FlightSummary s;
   s.rows = log.rows();
@@ -68,15 +94,16 @@ FlightSummary Summarise(const CsvTable& log) {
   const bool has_f = log.has("imu_ax") && log.has("imu_ay") && log.has("imu_az");
   const bool has_w = log.has("imu_wx") || log.has("wx");
   const std::string w = log.has("imu_wx") ? "imu_w" : "w";
+  std::vector<std::string> rotors;
+  for (const auto& nm : log.names)
+    if (nm.rfind("u_", 0) == 0) rotors.push_back(nm);
+  const std::vector<bool> air = InAir(log, rotors, 0.05);
   std::vector<double> hover;
   for (size_t r = 0; r < s.rows; ++r) {
-    double m = 0, lo = 1;
-    for (const auto* c : u) {
-      m += (*c)[r];
-      lo = std::min(lo, (*c)[r]);
-    }
+    double m = 0;
+    for (const auto* c : u) m += (*c)[r];
     m /= static_cast<double>(u.size());
-    if (!(lo > 0.05)) continue;  // motors on
+    if (!air[r]) continue;
     if (has_v && std::hypot(log.col("vx")[r], log.col("vy")[r], log.col("vz")[r]) > 0.1) continue;
     if (has_f && std::abs(std::hypot(log.col("imu_ax")[r], log.col("imu_ay")[r], log.col("imu_az")[r]) -
                           kStandardGravity) > 0.03 * kStandardGravity)

@@ -51,7 +51,8 @@ struct FlightSummary {
   double vbat_min = std::nan(""), vbat_max = std::nan("");
   int commands = 0;                       // u_* columns
   double hover_command = std::nan("");    // median mean command over the hover rows
-  int hover_rows = 0;                     // motors on, |v| < 0.1 m/s (where known), |f| within 3 % of g, |w| < 0.3 rad/s
+  int hover_rows = 0;  // in the air (0.1 m above the start, or 1 s from take-off and landing), every
+                      // rotor on, |v| < 0.1 m/s (where known), |f| within 3 % of g, |w| < 0.3 rad/s
 };
 
 struct FlightImport {
@@ -75,6 +76,10 @@ bool ImportFlight(const std::string& format, std::string_view bytes, const std::
                   const FlightImportOptions& opt, FlightImport* out, std::string* error);
 
 FlightSummary Summarise(const CsvTable& log);
+// The rows in the air: every rotor command above min_command and, where the log has z, 0.1 m
+// above where it stood before the rotors first turned; without z, more than 1 s after they first
+// turn and before they last stop (take-off and landing left out).
+std::vector<bool> InAir(const CsvTable& log, const std::vector<std::string>& rotors, double min_command);
 std::string FormatSummary(const FlightSummary& s);
 
 // The state's latency behind the IMU (the commands' clock on a vehicle that logs both
