@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "ident/diagnose/flight_ambiguity.h"
 #include "ident/diagnose/flight_hypotheses.h"
 #include "ident/diagnose/flight_selection.h"
+#include "ident/diagnose/flight_unexplained.h"
 #include "ident/diagnose/roles.h"
 
 namespace flt::diagnose {
@@ -89,7 +91,7 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   d.heldout.resize(n);
   const double t0 = r.t.front();
   for (int k = 0; k < n; ++k) d.heldout[k] = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s)) % 2 == 1;
-  std::vector<int> train;
+  FlightRows rows;
   // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
   // nor held out.
   const double kernel_sigma = KernelSigmaRows(r.t, opt.smooth_hz);
@@ -98,21 +100,48 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   for (int k = 1; k < n; ++k)
     if (d.heldout[k] != d.heldout[k - 1])
       for (int j = std::max(0, k - edge); j < std::min(n, k + edge); ++j) near_edge[j] = true;
+  std::vector<int> used;
+  std::map<long, int> block_index;
   for (int k = 0; k < n; ++k) {
-    const bool used = r.t[k] - t0 >= opt.warmup_s && !near_edge[k];
-    if (!used) d.heldout[k] = false;
-    if (used && !d.heldout[k]) train.push_back(k);
+    const bool use = r.t[k] - t0 >= opt.warmup_s && !near_edge[k];
+    if (!use) d.heldout[k] = false;
+    if (!use) continue;
+    used.push_back(k);
+    if (!d.heldout[k]) {
+      rows.train.push_back(k);
+      continue;
+    }
+    const long b = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s));
+    if (!block_index.count(b)) block_index[b] = static_cast<int>(block_index.size());
+    rows.held.push_back(k);
+    rows.held_block.push_back(block_index[b]);
   }
+  rows.held_blocks = static_cast<int>(block_index.size());
+  rows.kernel_sigma_rows = kernel_sigma;
   const FlightContext ctx{log, plant, r};
+  if (!EstimateNoiseFloor(ctx, used, &rows, error)) return false;
+  for (int a = 0; a < 6; ++a) {
+    rows.floor[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
+    // Weights 1 / scale^2: the noise, but never below the smallest effect worth a finding (an
+    // axis with little noise, a torque, would otherwise let the replay's own small misfits
+    // there outweigh the axes the cause shows on).
+    rows.scale[a] = std::max(rows.noise[a], rows.floor[a]);
+    d.noise_rms[a] = rows.noise[a];
+  }
+  d.noise_dof_rows = rows.dof_rows;
   const std::vector<FlightHypothesis> ps = BuildFlightHypotheses(ctx, error);
   if (ps.empty()) return false;
   std::set<std::string> responses;
   if (!Responses(log, &responses, error)) return false;
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
-  AxisFits fits;
-  if (!DiagnoseAxes(ctx, ps, train, responses, opt, kernel_sigma, &d, &fits, error)) return false;
-  ResolveAcrossAxes(ps, train, fits, opt, kernel_sigma, &d);
-  if (!ChooseExtension(ctx, ps, train, fits, opt, &d, error)) return false;
+  std::vector<FlightFinding> screened;
+  if (!DiagnoseAxes(ctx, ps, rows.train, responses, opt, kernel_sigma, &screened, &d.notes, error)) return false;
+  std::vector<int> candidates;
+  for (int h : ScreenCandidates(ps, rows, r.residual, screened, opt.screen_top))
+    if (!responses.count(ps[h].var)) candidates.push_back(h);
+  CauseFit chosen;
+  if (!SelectCauses(ctx, ps, rows, candidates, opt, &d, &chosen, error)) return false;
+  FindUnexplained(ctx, ps, rows, chosen, &d);
   if (!ReplayFlight(log, d.extended, &d.after, error, opt.smooth_hz)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
   HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);
@@ -159,9 +188,16 @@ nlohmann::json FlightFindingsJson(const FlightDiagnosis& d) {
   json ax = json::object();
   for (int a = 0; a < 6; ++a)
     ax[kAxis[a]] = {{"heldout_rmse_before", d.heldout_rmse_before[a]}, {"heldout_rmse_after", d.heldout_rmse_after[a]},
+                    {"noise_rms", d.noise_rms[a]},
                     {"sigma", {{"sigma_mean", d.sigma[a].sigma_mean}, {"disturbance_mean", d.sigma[a].residual_mean},
                                {"rms_diff", d.sigma[a].rms_diff}, {"correlation", d.sigma[a].correlation}, {"agrees", d.sigma[a].agrees}}}};
   j["axes"] = ax;
+  json un = json::object();
+  for (const FlightUnexplained& u : d.unexplained) un[u.axis] = {{"rms", u.rms}, {"noise_rms", u.noise_rms}, {"note", u.note}};
+  j["unexplained"] = un;
+  j["noise"] = {{"dof_rows", d.noise_dof_rows},
+                {"what", "noise_rms per axis: the noise left after the low-pass, from the unfiltered residual above its band; "
+                         "dof_rows: rows per effectively independent sample of a sum of its squares"}};
   j["horizon"] = {{"rows", 20}, {"position_rmse_before_m", d.horizon_before_m}, {"position_rmse_after_m", d.horizon_after_m}};
   j["notes"] = d.notes;
   return j;
@@ -169,7 +205,8 @@ nlohmann::json FlightFindingsJson(const FlightDiagnosis& d) {
 
 std::string FormatFlightDiagnosis(const FlightDiagnosis& d) {
   std::string s;
-  if (d.findings.empty()) s += "no finding: the flight shows nothing the plant lacks\n";
+  if (d.findings.empty() && d.unexplained.empty()) s += "no finding: the flight shows nothing the plant lacks\n";
+  if (d.findings.empty() && !d.unexplained.empty()) s += "no cause named\n";
   for (const FlightFinding& f : d.findings) {
     s += f.axis + ": " + f.cause + "\n    law " + f.law + ", c = " + Fmt(f.value) + " +- " + Fmt(f.se) + " " + f.unit +
          "  (plant keys:";
@@ -181,9 +218,11 @@ std::string FormatFlightDiagnosis(const FlightDiagnosis& d) {
       s += "; " + f.experiment + "\n";
     }
   }
-  s += "held-out replay residual RMS per axis (nominal -> extended):\n";
+  for (const FlightUnexplained& u : d.unexplained) s += "unexplained " + u.note + "\n";
+  s += "held-out replay residual RMS per axis (nominal -> extended; noise floor):\n";
   for (int a = 0; a < 6; ++a)
-    s += std::string("  ") + kAxis[a] + " " + Fmt(d.heldout_rmse_before[a]) + " -> " + Fmt(d.heldout_rmse_after[a]) + (a < 3 ? " N\n" : " N*m\n");
+    s += std::string("  ") + kAxis[a] + " " + Fmt(d.heldout_rmse_before[a]) + " -> " + Fmt(d.heldout_rmse_after[a]) + "; " +
+         Fmt(d.noise_rms[a]) + (a < 3 ? " N\n" : " N*m\n");
   s += "0.2 s prediction of the position, RMS on held-out blocks: " + Fmt(d.horizon_before_m * 1000) + " -> " +
        Fmt(d.horizon_after_m * 1000) + " mm\n";
   for (const auto& n : d.notes)

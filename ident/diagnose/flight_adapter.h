@@ -8,10 +8,13 @@
 //                        perturbs the plant, its sensitivity on the replay (families)
 //   flight_sizing.h      sizes on the replay itself (Gauss-Newton for the nonlinear ones) and
 //                        standard errors from the residual's own autocorrelation
-//   flight_selection.h   per axis the bench diagnosis engine (engine.h) with the hypotheses as
-//                        its dictionary; the extended plant
-//   flight_ambiguity.h   a cause acts on all six axes: alternatives ruled out across the axes,
-//                        the manoeuvre that separates those that remain
+//   flight_selection.h   a screen (per axis the bench diagnosis engine, engine.h, with the
+//                        hypotheses as its dictionary, and the largest six-axis gains); the
+//                        selection by the replay: singles and small combinations on the
+//                        held-out six-axis replay, with a parsimony penalty
+//   flight_ambiguity.h   a cause acts on all six axes: ruled out by an axis, as good as another
+//                        (ambiguous), the manoeuvre that separates them
+//   flight_unexplained.h the noise floor; what no hypothesis explains, reported as unexplained
 // The hypotheses (each fitted coefficient is the parameter's change):
 //   rotor_gain[i]      constant thrust gain of rotor i, and of both rotors
 //   ground_effect      gain of rotor i changing with h/R: c * exp(-(h/R)/s), s = 0.5, 1, 2, or
@@ -55,6 +58,7 @@ struct FlightDiagnoseOptions {
   // moved onto the commands' time line before the replay (AlignStateTime). Left at 0 on a log
   // whose state is late, the latency shows as a lag of every actuator.
   double state_latency_s = 0;
+  int screen_top = 10;          // candidates: the engine's and this many of the largest six-axis gains
 };
 
 struct FlightFinding {
@@ -67,6 +71,13 @@ struct FlightFinding {
   std::string experiment;       // how to tell it from its alternatives, as a manoeuvre
 };
 
+// A residual above the noise floor that no hypothesis explains (DESIGN.md "unexplained").
+struct FlightUnexplained {
+  std::string axis;
+  double rms = 0, noise_rms = 0;  // held-out residual RMS after the named causes; the noise floor
+  std::string note;               // size against the floor, when in the flight, what it correlates with
+};
+
 struct SigmaCheck {
   double sigma_mean = 0, residual_mean = 0, rms_diff = 0, correlation = 0;
   bool agrees = true;
@@ -76,6 +87,9 @@ struct FlightDiagnosis {
   FlightReplay before, after;     // nominal and extended plant
   std::vector<bool> heldout;      // per interval
   std::vector<FlightFinding> findings;
+  std::vector<FlightUnexplained> unexplained;
+  double noise_rms[6] = {};       // per axis: the noise floor (flight_unexplained.h)
+  double noise_dof_rows = 1;      // rows per effectively independent sample of its sum of squares
   sim::PlantParams extended;
   double heldout_rmse_before[6] = {}, heldout_rmse_after[6] = {};
   double horizon_before_m = 0, horizon_after_m = 0;

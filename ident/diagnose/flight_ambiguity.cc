@@ -1,11 +1,7 @@
 #include "ident/diagnose/flight_ambiguity.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <set>
-
-#include "ident/diagnose/flight_sizing.h"
 
 namespace flt::diagnose {
 
@@ -40,101 +36,50 @@ std::string EffectGroup(const std::string& id) {
   return id.rfind("ground_effect:", 0) == 0 ? id.substr(0, id.rfind(':')) : id;
 }
 
-void ResolveAcrossAxes(const std::vector<FlightHypothesis>& ps, const std::vector<int>& train, const AxisFits& fits,
-                       const FlightDiagnoseOptions& opt, double kernel_sigma_rows, FlightDiagnosis* d) {
-  const int nt = static_cast<int>(train.size());
-  auto find = [&](const std::string& id) -> const FlightHypothesis* {
-    for (const FlightHypothesis& P : ps)
-      if (P.id == id) return &P;
-    return nullptr;
-  };
-  const char* const* axes = kFlightAxis;
-  for (FlightFinding& ff : d->findings) {
-    if (!ff.engine.ambiguous) continue;
-    std::vector<const FlightHypothesis*> cand = {find(ff.param)};
-    for (const auto& al : ff.engine.alternatives) cand.push_back(find(al.id));
-    if (std::find(cand.begin(), cand.end(), nullptr) != cand.end()) continue;
-    std::set<std::string> ids;  // by effect: a ground-effect shape found on another axis is the same effect
-    for (const FlightHypothesis* P : cand) ids.insert(EffectGroup(P->id));
-    double w[6];
-    Eigen::VectorXd y[6];
+std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& residual, const FlightRows& rows) {
+  const int nt = static_cast<int>(rows.train.size());
+  if (nt == 0) return "";
+  double sy[6] = {}, ss[6] = {}, yy[6] = {};
+  for (int k : rows.train)
     for (int a = 0; a < 6; ++a) {
-      w[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
-      y[a] = fits.resid_after[a];
-      for (const auto& [id, v] : fits.contrib[a])
-        if (ids.count(EffectGroup(id))) y[a] += v;
+      sy[a] += P.S(k, a) * residual(k, a);
+      ss[a] += P.S(k, a) * P.S(k, a);
+      yy[a] += residual(k, a) * residual(k, a);
     }
-    const int m = static_cast<int>(cand.size());
-    std::vector<std::array<double, 6>> misfit(m);
-    std::vector<double> size(m);
-    for (int c = 0; c < m; ++c) {
-      double num = 0, den = 0;
-      Eigen::VectorXd S[6];
-      for (int a = 0; a < 6; ++a) {
-        S[a].resize(nt);
-        for (int i = 0; i < nt; ++i) S[a][i] = cand[c]->S(train[i], a);
-        num += S[a].dot(y[a]) / (w[a] * w[a]);
-        den += S[a].squaredNorm() / (w[a] * w[a]);
-      }
-      size[c] = den > 0 ? num / den : 0.0;
-      for (int a = 0; a < 6; ++a) misfit[c][a] = std::sqrt((y[a] - size[c] * S[a]).squaredNorm() / std::max(nt, 1));
-    }
-    std::vector<bool> out(m, false);
-    std::vector<std::string> why(m);
-    for (int c = 0; c < m; ++c)
-      for (int o = 0; o < m && !out[c]; ++o) {
-        if (o == c) continue;
-        bool worse = false, better = false;
-        int at = -1;
-        for (int a = 0; a < 6; ++a) {
-          if (misfit[c][a] - misfit[o][a] >= w[a]) worse = true, at = a;
-          if (misfit[o][a] - misfit[c][a] >= w[a]) better = true;
-        }
-        if (worse && !better) {
-          out[c] = true;
-          why[c] = cand[c]->id + " leaves " + FmtG(misfit[c][at]) + (at < 3 ? " N" : " N*m") + " RMS on " + axes[at] +
-                   " where " + cand[o]->id + " leaves " + FmtG(misfit[o][at]);
-        }
-      }
-    int survivors = 0, first = -1;
-    for (int c = 0; c < m; ++c)
-      if (!out[c]) survivors += 1, first = first < 0 ? c : first;
-    if (survivors == 0 || survivors == m) continue;
-    std::string note = ff.axis + ": " + ff.param + " is ambiguous on " + ff.axis + " alone; across the axes:";
-    for (int c = 0; c < m; ++c)
-      if (out[c]) note += " " + why[c] + ";";
-    if (out[0]) {  // the engine's choice is ruled out: the finding is the survivor
-      const FlightHypothesis& P = *cand[first];
-      ff.param = P.id;
-      ff.plant_keys = P.keys;
-      ff.cause = P.cause;
-      ff.law = P.law;
-      ff.unit = P.unit;
-      // Its size on this axis, with the other findings' parts removed; the standard error scaled
-      // from the engine's by the ratio of the columns' norms (same residual, same rows).
-      const int a = static_cast<int>(std::find_if(axes, axes + 6, [&](const char* s) { return ff.axis == s; }) - axes);
-      Eigen::VectorXd S(nt);
-      for (int i = 0; i < nt; ++i) S[i] = P.S(train[i], a);
-      const double sn = S.squaredNorm();
-      const double v = sn > 0 ? S.dot(y[a]) / sn : 0.0;
-      const Eigen::VectorXd e = y[a] - v * S;
-      ff.se = sn > 0 ? std::sqrt(std::max(HacCovariance(S, e, kernel_sigma_rows)(0, 0), 0.0)) : 0.0;
-      ff.value = v;
-      note += " the finding is " + P.id;
-    }
-    d->notes.push_back(note);
-    std::vector<Alternative> keep;
-    for (int c = 1; c < m; ++c)
-      if (!out[c]) keep.push_back(ff.engine.alternatives[c - 1]);
-    if (out[0]) {  // the former choice is no alternative; the survivors other than the new choice are
-      keep.clear();
-      for (int c = 1; c < m; ++c)
-        if (!out[c] && c != first) keep.push_back(ff.engine.alternatives[c - 1]);
-    }
-    ff.engine.alternatives = keep;
-    ff.engine.ambiguous = !keep.empty();
-    ff.experiment = keep.empty() ? std::string() : Manoeuvre(ff.param, keep.front().id);
+  int best = -1;
+  double gain = 0;
+  for (int a = 0; a < 6; ++a) {
+    if (!(ss[a] > 0)) continue;
+    const double g = sy[a] * sy[a] / ss[a] / (rows.scale[a] * rows.scale[a]);
+    if (g > gain) gain = g, best = a;
   }
+  if (best < 0) return "";
+  const double c = sy[best] / ss[best];
+  for (int b = 0; b < 6; ++b) {
+    if (b == best) continue;
+    const double before = std::sqrt(yy[b] / nt);
+    const double after = std::sqrt(std::max(yy[b] - 2 * c * sy[b] + c * c * ss[b], 0.0) / nt);
+    if (after - before < rows.floor[b]) continue;
+    const char* u = b < 3 ? " N" : " N*m";
+    return P.id + " fitted on " + kFlightAxis[best] + " (c = " + FmtG(c) + " " + P.unit + ") predicts " +
+           FmtG(std::sqrt(c * c * ss[b] / nt)) + u + " RMS on " + kFlightAxis[b] + ", where the residual is " + FmtG(before) + u +
+           ": not this cause (" + kFlightAxis[b] + " rules it out)";
+  }
+  return "";
+}
+
+bool AsGood(const CauseFit& chosen, const CauseFit& alt, const FlightRows& rows, double log_ratio, double price,
+            double* delta_loglik) {
+  *delta_loglik = 0.5 * ((alt.q_held - chosen.q_held) / rows.dof_rows + price);
+  if (*delta_loglik < log_ratio) return true;
+  for (int a = 0; a < 6; ++a) {
+    double s = 0;
+    int m = 0;
+    for (const std::vector<int>* rs : {&rows.train, &rows.held})
+      for (int k : *rs) s += std::pow(alt.e(k, a) - chosen.e(k, a), 2), ++m;
+    if (m && std::sqrt(s / m) >= rows.floor[a]) return false;
+  }
+  return true;
 }
 
 }  // namespace flt::diagnose

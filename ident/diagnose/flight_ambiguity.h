@@ -1,10 +1,10 @@
 #pragma once
 // Ambiguity of flight findings and the experiments that separate them.
 //
-// The engine weighs a finding's alternatives on its own axis; a cause is one plant parameter
-// and acts on all six axes at once, so ResolveAcrossAxes rules out an alternative that leaves an
-// error worth a finding on some axis where another candidate does not. What survives stays
-// ambiguous, with the manoeuvre (Manoeuvre) that would tell the candidates apart.
+// A cause is one plant parameter and acts on all six axes at once: a hypothesis that predicts an
+// error on an axis where the residual has none is ruled out (RuledOutByAxis), and one that
+// explains the flight as well as the chosen cause (AsGood) makes the finding ambiguous, with the
+// manoeuvre (Manoeuvre) that would tell them apart.
 #include <Eigen/Core>
 #include <map>
 #include <string>
@@ -12,6 +12,7 @@
 
 #include "ident/diagnose/flight_adapter.h"
 #include "ident/diagnose/flight_hypotheses.h"
+#include "ident/diagnose/flight_sizing.h"
 
 namespace flt::diagnose {
 
@@ -22,17 +23,18 @@ std::string Manoeuvre(const std::string& a, const std::string& b);
 // on several axes, or in other shapes); every other hypothesis is its own effect.
 std::string EffectGroup(const std::string& id);
 
-// Per axis, on the fitted rows: each finding's fitted part and the residual after the findings.
-struct AxisFits {
-  std::map<std::string, Eigen::VectorXd> contrib[6];
-  Eigen::VectorXd resid_after[6];
-};
+// A cause acts on all six axes with one size. Sized on its strongest axis alone (the linear
+// fit on the fitted rows, weights 1 / scale^2), a hypothesis that then predicts on another axis
+// an error worth a finding that the residual there does not have is not the cause: the note
+// (returned; empty when it stands) names the axis that rules it out.
+std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& residual, const FlightRows& rows);
 
-// Across the axes: each ambiguous finding's candidates (its parameter and its alternatives) get
-// one size fitted to every axis (weights: the smallest effect worth a finding per axis); a
-// candidate is ruled out when on some axis it leaves an error worth a finding that another
-// candidate does not leave (and never the reverse). Rewrites the findings and adds notes.
-void ResolveAcrossAxes(const std::vector<FlightHypothesis>& ps, const std::vector<int>& train, const AxisFits& fits,
-                       const FlightDiagnoseOptions& opt, double kernel_sigma_rows, FlightDiagnosis* d);
+// Whether `alt` (the chosen fit with an alternative in place of a cause) explains the flight as
+// well as `chosen`: the held-out log-likelihood within log_ratio (delta_loglik: chosen minus
+// alt, in effectively independent samples, with alt's extra parsimony price), or residuals (over
+// the fitted and held-out rows) that differ by less than the smallest effect worth a finding on
+// every axis.
+bool AsGood(const CauseFit& chosen, const CauseFit& alt, const FlightRows& rows, double log_ratio, double price,
+            double* delta_loglik);
 
 }  // namespace flt::diagnose

@@ -24,7 +24,7 @@ bool ReplaySecant(const FlightContext& ctx, const std::function<void(sim::PlantP
   apply(&q, step);
   FlightReplay r2;
   if (!ReplayFlight(ctx.log, q, &r2, error, ctx.replay.smooth_hz)) return false;
-  *S = (r2.predicted - ctx.replay.predicted) / step;
+  *S = (ctx.replay.residual - r2.residual) / step;
   return true;
 }
 
@@ -70,7 +70,7 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
     g.x = Eigen::VectorXd(n);
     for (int k = 0; k < n; ++k) g.x[k] = ctx.log.cols[ci][k];
     g.apply = [i](sim::PlantParams* q, double c) { q->aero.rotor_gain[i] += c; };
-    g.plausible = 0.5;
+    g.nominal = ctx.plant.aero.rotor_gain[i];
     ps->push_back(g);
     const double rg = ctx.plant.aero.rotor_gain[i];
     struct Shape {
@@ -95,7 +95,6 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
       q.law = sh.law + " (" + kRotor[i] + " rotor)";
       q.unit = "1";
       q.keys = {"ground_effect"};
-      q.plausible = 3.0;
       q.var = std::string("h_") + kRotor[i] + "/R";
       q.var_unit = "1";
       q.S = Zero(ctx);
@@ -127,7 +126,7 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
   g.x = Eigen::VectorXd(n);
   for (int k = 0; k < n; ++k) g.x[k] = 0.5 * (ctx.log.cols[c1][k] + ctx.log.cols[c2][k]);
   g.apply = [](sim::PlantParams* q, double c) { q->aero.rotor_gain[0] += c, q->aero.rotor_gain[1] += c; };
-  g.plausible = 0.5;
+  g.nominal = std::max(ctx.plant.aero.rotor_gain[0], ctx.plant.aero.rotor_gain[1]);
   ps->push_back(g);
   return true;
 }
@@ -147,7 +146,6 @@ bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
     quad.law = std::string("F_") + kXyz[j] + " = -c * |v_" + kXyz[j] + "| v_" + kXyz[j];
     quad.unit = "N/(m/s)^2";
     lin.keys = quad.keys = {"drag"};
-    lin.plausible = quad.plausible = 5.0;
     lin.var = quad.var = std::string("airspeed_") + kXyz[j];
     lin.var_unit = quad.var_unit = "m/s";
     lin.S = quad.S = Zero(ctx);
@@ -157,6 +155,8 @@ bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
       lin.S(k, j) = -v;
       quad.S(k, j) = -std::abs(v) * v;
     }
+    lin.nominal = ctx.plant.drag.linear[j];
+    quad.nominal = ctx.plant.drag.quadratic[j];
     lin.apply = [j](sim::PlantParams* q, double c) { q->drag.linear[j] = std::max(0.0, q->drag.linear[j] + c); };
     quad.apply = [j](sim::PlantParams* q, double c) { q->drag.quadratic[j] = std::max(0.0, q->drag.quadratic[j] + c); };
     ang.id = std::string("drag.angular[") + std::to_string(j) + "]";
@@ -164,7 +164,7 @@ bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
     ang.law = std::string("T_") + kXyz[j] + " = -c * w_" + kXyz[j];
     ang.unit = "N*m/(rad/s)";
     ang.keys = {"drag"};
-    ang.plausible = 0.1;
+    ang.nominal = ctx.plant.drag.angular[j];
     ang.var = std::string("w") + kXyz[j];
     ang.var_unit = "rad/s";
     ang.S = Zero(ctx);
@@ -214,7 +214,6 @@ bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
     c.law = std::string("tau = -c e_") + kXyz[j] + " x F";
     c.unit = "m";
     c.keys = {"cg_offset_m"};
-    c.plausible = 0.05;
     c.var = "F_aero_z";
     c.var_unit = "N";
     c.S = CgTorque(r, j, -1e300);
@@ -228,7 +227,7 @@ bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
   m.law = "F = (m + c) (a + g)";
   m.unit = "kg";
   m.keys = {"mass_kg"};
-  m.plausible = 0.5 * ctx.plant.body.mass;
+  m.nominal = ctx.plant.body.mass;
   m.var = "accel_z";
   m.var_unit = "m/s^2";
   m.S = MassForce(ctx, -1e300);
@@ -242,7 +241,8 @@ bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
 // centre of mass moving at the same time (hung off-centre). A world change: no plant key.
 bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
   const FlightReplay& r = ctx.replay;
-  for (double te = std::ceil(r.t.front() + 1.0); te < r.t.back() - 1.0; te += 0.5) {
+  // Not within 2 s of either end: a change there is a constant over most of the flight.
+  for (double te = std::ceil(r.t.front() + 2.0); te < r.t.back() - 2.0; te += 0.5) {
     FlightHypothesis m;
     m.id = "event:mass@" + FmtG(te) + "s";
     m.cause = "the mass changes at t = " + FmtG(te) + " s (a payload attached or dropped: a world change, not a plant key)";
@@ -252,7 +252,7 @@ bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
     m.var_unit = "s";
     m.S = MassForce(ctx, te);
     m.x = ColOf(r.t);
-    m.plausible = ctx.plant.body.mass;
+    m.nominal = ctx.plant.body.mass;
     ps->push_back(m);
     for (int j = 0; j < 2; ++j) {
       FlightHypothesis c;
@@ -264,7 +264,6 @@ bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
       c.var_unit = "s";
       c.S = CgTorque(r, j, te);
       c.x = ColOf(r.t);
-      c.plausible = 0.05;
       ps->push_back(c);
     }
   }
@@ -313,7 +312,8 @@ bool LagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std:
                         (acts.size() > 1 ? std::string(kAct[acts[0]]) + " and " + kAct[acts[1]] : std::string(kAct[acts[0]])) + ")";
     l.unit = "s";
     l.keys = {motor ? "motor_tau_s" : "servo_tau_s"};
-    l.plausible = 0.3;
+    l.nominal = d;
+    l.step = 0.02;  // s: a tenth of the change, at least 20 ms
     l.var = acts.size() > 1 ? std::string(motor ? "rate_u_eta_mean" : acts[0] == 2 ? "rate_u_theta_mean" : "rate_u_delta_mean")
                             : std::string("rate_u_") + kAct[acts[0]];
     l.var_unit = motor ? "1/s" : "deg/s";
@@ -324,6 +324,123 @@ bool LagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std:
     l.nonlinear = true;
     l.smoothed = true;  // a difference of two (low-passed) replays
     ps->push_back(l);
+  }
+  return true;
+}
+
+// A steady wind (world frame): the plant's drag follows the airspeed, not the ground speed, so a
+// wind adds the drag of -wind, rotated into the body as the vehicle turns. From the replay itself
+// (the replay's drag reads the plant's wind): exact for linear drag, a secant with quadratic drag.
+bool WindFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
+  const bool quad = ctx.plant.drag.quadratic.cwiseAbs().maxCoeff() > 0;
+  for (int j = 0; j < 3; ++j) {
+    FlightHypothesis w;
+    w.id = std::string("wind_mps[") + std::to_string(j) + "]";
+    w.cause = std::string("a steady wind along world ") + kXyz[j] + " that the plant lacks: the drag follows the airspeed, not the ground speed";
+    w.law = std::string("airspeed = v - (wind + c e_") + kXyz[j] + "), world frame, through the plant's drag";
+    w.unit = "m/s";
+    w.keys = {"wind_mps"};
+    w.var = std::string("airspeed_") + kXyz[j];
+    w.var_unit = "m/s";
+    w.nominal = ctx.plant.wind[j];
+    w.x = ctx.replay.airspeed_body.col(j);
+    w.apply = [j](sim::PlantParams* q, double c) { q->wind[j] += c; };
+    if (!ReplaySecant(ctx, w.apply, 1.0, &w.S, error)) return false;
+    w.smoothed = true;
+    w.nonlinear = quad;
+    w.step = 0.3;
+    ps->push_back(w);
+  }
+  return true;
+}
+
+// The inertia about body axis j: the measured torque J dw/dt + w x J w changes by c dw_j/dt
+// (+ the gyroscopic part). The column is the predicted torque over J_jj (the commands through the
+// plant), not the measured angular acceleration, which shares the residual's noise (as mass_kg).
+bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  const FlightReplay& r = ctx.replay;
+  for (int j = 0; j < 3; ++j) {
+    const double J = ctx.plant.body.inertia(j, j);
+    FlightHypothesis h;
+    h.id = std::string("inertia_kgm2[") + std::to_string(j) + "]";
+    h.cause = std::string("the moment of inertia about body ") + kXyz[j] + " is not the plant's";
+    h.law = std::string("T_") + kXyz[j] + " = (J_" + kXyz[j] + kXyz[j] + " + c) dw_" + kXyz[j] + "/dt + w x J w";
+    h.unit = "kg*m^2";
+    h.keys = {"inertia_kgm2"};
+    h.var = std::string("w") + kXyz[j];
+    h.var_unit = "rad/s";
+    h.nominal = J;
+    h.x = r.rates.col(j);
+    h.S = Zero(ctx);
+    for (int k = 0; k < r.n; ++k) {
+      const sim::Vec3 w = r.rates.row(k).transpose();
+      const sim::Vec3 gyro = w.cross(sim::Vec3(ctx.plant.body.inertia * w));
+      h.S(k, 3 + j) = -(r.predicted(k, 3 + j) - gyro[j]) / J;  // predicted: already low-passed
+    }
+    h.smoothed = true;
+    h.apply = [j](sim::PlantParams* q, double c) { q->body.inertia(j, j) = std::max(1e-5, q->body.inertia(j, j) + c); };
+    ps->push_back(h);
+  }
+  return true;
+}
+
+// Keys of the actuators and the energy that only the replay can say what they do: the servos'
+// slew rate, the surfaces' lift gain (built-in aerodynamics), the battery's thrust exponent.
+bool ActuatorKeyFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
+  const sim::PlantParams& p = ctx.plant;
+  {
+    FlightHypothesis h;
+    h.id = "servo_rate_dps";
+    h.cause = "the servos slew at another rate than the plant's (a rate limit shows in fast deflection commands only)";
+    h.law = "|d(deflection)/dt| <= servo_rate_dps + c";
+    h.unit = "deg/s";
+    h.keys = {"servo_rate_dps"};
+    h.var = "rate_u_theta1";
+    h.var_unit = "deg/s";
+    h.nominal = p.servo_rate_dps;
+    h.x = ctx.replay.act_rate.col(2);
+    h.apply = [](sim::PlantParams* q, double c) { q->servo_rate_dps = std::max(1.0, q->servo_rate_dps + c); };
+    if (!ReplaySecant(ctx, h.apply, -0.5 * p.servo_rate_dps, &h.S, error)) return false;
+    h.smoothed = true;
+    h.nonlinear = true;
+    h.step = 0.05 * p.servo_rate_dps;
+    ps->push_back(h);
+  }
+  if (!p.aero_model) {  // a model file has its own lateral force
+    for (int i = 0; i < 2; ++i) {
+      FlightHypothesis h;
+      h.id = std::string("surface_gain[") + std::to_string(i) + "]";
+      h.cause = std::string("the ") + kRotor[i] + " control surfaces give another lift than the plant says (a constant gain)";
+      h.law = std::string("F_surfaces,") + kRotor[i] + " = (surface_gain + c) * F";
+      h.unit = "1";
+      h.keys = {"surface_gain"};
+      h.var = std::string("u_") + kAct[2 + i];
+      h.var_unit = "deg";
+      h.nominal = p.surface_gain[i];
+      h.x = ColOf(ctx.log.col(h.var)).head(ctx.replay.n);
+      h.apply = [i](sim::PlantParams* q, double c) { q->surface_gain[i] = std::max(0.0, q->surface_gain[i] + c); };
+      if (!ReplaySecant(ctx, h.apply, 0.1, &h.S, error)) return false;
+      h.smoothed = true;
+      ps->push_back(h);
+    }
+  }
+  if (p.battery_sag && ctx.log.find("vbat") >= 0) {
+    FlightHypothesis h;
+    h.id = "battery.thrust_exponent";
+    h.cause = "the rotors' thrust follows the battery voltage otherwise than the plant says (ESC voltage compensation)";
+    h.law = "T ~ (V / V_start)^(thrust_exponent + c)";
+    h.unit = "1";
+    h.keys = {"battery"};
+    h.var = "vbat";
+    h.var_unit = "V";
+    h.nominal = p.battery.thrust_exponent;
+    h.x = ColOf(ctx.replay.vbat);
+    h.apply = [](sim::PlantParams* q, double c) { q->battery.thrust_exponent += c; };
+    if (!ReplaySecant(ctx, h.apply, 0.5, &h.S, error)) return false;
+    h.smoothed = true;
+    h.nonlinear = true;
+    h.step = 0.1;
+    ps->push_back(h);
   }
   return true;
 }
@@ -357,9 +474,47 @@ bool ConditionFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps
 
 }  // namespace
 
+const std::vector<FlightBound>& FlightBounds() {
+  using B = FlightBound;
+  static const std::vector<FlightBound> bounds = {
+      {"rotor_gain:", B::kValue, 0.5, 1.5, "a rotor's thrust gain outside 0.5-1.5 is a broken or another rotor, not a gain"},
+      {"ground_effect:", B::kChange, -3, 3, "a ground-effect law beyond 3 times its shape"},
+      {"surface_gain[", B::kValue, 0.3, 2.0, "surfaces with less than 0.3 or more than twice their lift are other surfaces"},
+      {"drag.linear[", B::kValue, 0, 5, "drag is never negative; above 5 N/(m/s) the vehicle could not fly 1 m/s"},
+      {"drag.quadratic[", B::kValue, 0, 5, "drag is never negative; above 5 N/(m/s)^2 the vehicle could not fly 1 m/s"},
+      {"drag.angular[", B::kValue, 0, 0.1, "damping is never negative; above 0.1 N*m/(rad/s) no rotation could be flown"},
+      {"cg_offset_m[", B::kChange, -0.05, 0.05, "a centre of mass 5 cm off: a third of the rotor radius, beyond what the surfaces can trim"},
+      {"event:cg_offset", B::kChange, -0.05, 0.05, "a centre of mass 5 cm off: beyond what the surfaces can trim"},
+      {"mass_kg", B::kFraction, -0.5, 0.5, "a mass change beyond half the vehicle"},
+      {"event:mass@", B::kFraction, -0.5, 1.0, "a payload heavier than the vehicle, or dropping more than half of it"},
+      {"inertia_kgm2[", B::kFraction, -0.5, 1.0, "an inertia below half or above twice the plant's is another vehicle"},
+      {"motor_tau_s[", B::kValue, 1e-3, 0.5, "a time constant at or below zero is no lag; above 0.5 s the motor could not hold the attitude"},
+      {"servo_tau_s[", B::kValue, 1e-3, 0.5, "a time constant at or below zero is no lag; above 0.5 s the servo could not hold the attitude"},
+      {"servo_rate_dps", B::kValue, 20, 5000, "a servo slower than 20 deg/s could not fly; above 5000 deg/s no hobby servo"},
+      {"wind_mps[2]", B::kValue, -3, 3, "a steady vertical wind above 3 m/s is no steady flight condition"},
+      {"wind_mps[", B::kValue, -15, 15, "a steady wind above 15 m/s (Beaufort 7): a vehicle of this size does not fly in it"},
+      {"battery.thrust_exponent", B::kValue, 0, 4, "thrust falls with the voltage at most as its square (power ~ V^2) and never rises"},
+  };
+  return bounds;
+}
+
+void ApplyFlightBound(FlightHypothesis* P) {
+  for (const FlightBound& b : FlightBounds()) {
+    if (P->id.rfind(b.prefix, 0) != 0) continue;
+    const double v = std::isfinite(P->nominal) ? P->nominal : 0.0;
+    switch (b.kind) {
+      case FlightBound::kValue: P->lo = b.lo - v, P->hi = b.hi - v; break;
+      case FlightBound::kChange: P->lo = b.lo, P->hi = b.hi; break;
+      case FlightBound::kFraction: P->lo = b.lo * v, P->hi = b.hi * v; break;
+    }
+    P->bound = b.why;
+    return;
+  }
+}
+
 const std::vector<HypothesisFamily>& FlightHypothesisFamilies() {
-  static const std::vector<HypothesisFamily> families = {RotorFamily, DragFamily, MassFamily, EventFamily, LagFamily,
-                                                         ConditionFamily};
+  static const std::vector<HypothesisFamily> families = {RotorFamily,   DragFamily,        MassFamily, EventFamily, LagFamily,
+                                                         WindFamily,    InertiaFamily,     ActuatorKeyFamily, ConditionFamily};
   return families;
 }
 
@@ -368,8 +523,10 @@ std::vector<FlightHypothesis> BuildFlightHypotheses(const FlightContext& ctx, st
   for (const HypothesisFamily& family : FlightHypothesisFamilies())
     if (!family(ctx, &ps, error)) return {};
   // Every sensitivity through the low-pass the measured and predicted wrench went through.
-  for (FlightHypothesis& P : ps)
+  for (FlightHypothesis& P : ps) {
     if (!P.smoothed) SmoothRows(&P.S, ctx.replay.t, ctx.replay.smooth_hz);
+    ApplyFlightBound(&P);
+  }
   return ps;
 }
 

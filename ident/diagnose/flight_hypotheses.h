@@ -24,13 +24,31 @@ struct FlightHypothesis {
   std::string cause, law, unit;    // plain words, the law with its coefficient c, the unit of c
   std::string var, var_unit;       // the variable it is named by (evidence), and its unit
   std::vector<std::string> keys;   // plant-file keys the change sets (empty: a world change)
-  double plausible = 1e300;        // largest |c| a vehicle could have; beyond it the fit is not this cause
+  // What the cause can physically be (FlightBounds): lo <= c <= hi, and the bound in words.
+  double lo = -1e300, hi = 1e300;
+  std::string bound;
+  double nominal = 0;              // the parameter's value in the plant (NaN: no single value)
+  double step = 0;                 // finite-difference step of a nonlinear size (its unit): step + 0.1 |c|
   Eigen::MatrixXd S;               // n x 6 sensitivity
   Eigen::VectorXd x;               // the named variable per interval
   std::function<void(sim::PlantParams*, double)> apply;  // the plant with the change c
   bool nonlinear = false;          // S is a secant: the size is refined on the replay
   bool smoothed = false;           // S already went through the replay's low-pass
+  bool InBounds(double c) const { return c >= lo && c <= hi; }
 };
+
+// The one table of physical bounds: a size outside its bound is not that cause. Each row bounds
+// the hypotheses whose id starts with `prefix`: kValue the parameter after the change (nominal
+// + c), kChange the change c, kFraction the change over the nominal value.
+struct FlightBound {
+  const char* prefix;
+  enum Kind { kValue, kChange, kFraction } kind;
+  double lo, hi;
+  const char* why;
+};
+const std::vector<FlightBound>& FlightBounds();
+// Sets P->lo, P->hi and P->bound from the table (no row: unbounded).
+void ApplyFlightBound(FlightHypothesis* P);
 
 // What a family of hypotheses sees of the flight.
 struct FlightContext {
@@ -47,8 +65,9 @@ const std::vector<HypothesisFamily>& FlightHypothesisFamilies();
 // All hypotheses of the flight, each sensitivity through the replay's low-pass. Empty on error.
 std::vector<FlightHypothesis> BuildFlightHypotheses(const FlightContext& ctx, std::string* error);
 
-// The secant sensitivity of the replay to a change `step` applied by `apply`: (replay with the
-// change - nominal replay) / step, already low-passed (a difference of two low-passed replays).
+// The secant sensitivity of the replay to a change `step` applied by `apply`: (nominal residual -
+// residual with the change) / step, i.e. what the change adds to the prediction (or takes from
+// the measurement), already low-passed (a difference of two low-passed replays).
 bool ReplaySecant(const FlightContext& ctx, const std::function<void(sim::PlantParams*, double)>& apply, double step,
                   Eigen::MatrixXd* S, std::string* error);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 
 #include "ident/diagnose/flight_sizing.h"
@@ -11,13 +12,9 @@ namespace flt::diagnose {
 
 bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const std::vector<int>& train,
                   const std::set<std::string>& responses, const FlightDiagnoseOptions& opt, double kernel_sigma_rows,
-                  FlightDiagnosis* d, AxisFits* fits, std::string* error) {
+                  std::vector<FlightFinding>* screened, std::vector<std::string>* notes, std::string* error) {
   const FlightReplay& r = ctx.replay;
   const int nt = static_cast<int>(train.size());
-  for (int a = 0; a < 6; ++a) {
-    fits->resid_after[a].resize(nt);
-    for (int i = 0; i < nt; ++i) fits->resid_after[a][i] = r.residual(train[i], a);
-  }
   constexpr int kAttempts = 4;
   for (int ax = 0; ax < 6; ++ax) {
     std::set<std::string> excluded;  // hypotheses whose fitted size no such cause can have
@@ -78,7 +75,7 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       }};
       Diagnosis dg;
       if (!Diagnose(pb, eo, &dg, error)) return false;
-      for (const auto& n2 : dg.notes) d->notes.push_back(std::string(kFlightAxis[ax]) + ": " + n2);
+      for (const auto& n2 : dg.notes) notes->push_back(std::string(kFlightAxis[ax]) + ": " + n2);
       if (dg.findings.empty()) break;
       // Standard errors from the joint fit of the accepted columns and the residual's own
       // autocorrelation (HacCovariance).
@@ -103,20 +100,20 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       bool retry = false;
       for (size_t f = 0; f < dg.findings.size() && attempt + 1 < kAttempts; ++f) {
         const FlightHypothesis& P = ps[fparam[f]];
-        if (std::abs(beta[static_cast<int>(f)]) <= P.plausible) continue;
-        d->notes.push_back(std::string(kFlightAxis[ax]) + ": the residual is best fitted by " + P.id + " but with c = " +
-                           FmtG(beta[static_cast<int>(f)]) + " " + P.unit + ", beyond what that cause can be (|c| <= " +
-                           FmtG(P.plausible) + "): not this cause; the axis is diagnosed again without it");
+        if (P.InBounds(beta[static_cast<int>(f)])) continue;
+        notes->push_back(std::string(kFlightAxis[ax]) + ": the residual is best fitted by " + P.id + " but with c = " +
+                           FmtG(beta[static_cast<int>(f)]) + " " + P.unit + ", beyond what that cause can be (" + P.bound +
+                           "): not this cause; the axis is diagnosed again without it");
         excluded.insert(P.id);
         retry = true;
       }
       if (retry) continue;
       for (size_t f = 0; f < dg.findings.size(); ++f) {
         const FlightHypothesis& P = ps[fparam[f]];
-        if (std::abs(beta[static_cast<int>(f)]) > P.plausible) {
-          d->notes.push_back(std::string(kFlightAxis[ax]) + ": the residual is best fitted by " + P.id + " but with c = " +
-                             FmtG(beta[static_cast<int>(f)]) + " " + P.unit + ", beyond what that cause can be (|c| <= " +
-                             FmtG(P.plausible) + "): not a finding; the cause is something the dictionary lacks");
+        if (!P.InBounds(beta[static_cast<int>(f)])) {
+          notes->push_back(std::string(kFlightAxis[ax]) + ": the residual is best fitted by " + P.id + " but with c = " +
+                             FmtG(beta[static_cast<int>(f)]) + " " + P.unit + ", beyond what that cause can be (" + P.bound +
+                             "): not a finding; the cause is something the dictionary lacks");
           continue;
         }
         FlightFinding ff;
@@ -131,114 +128,285 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
         ff.engine = dg.findings[f];
         if (ff.engine.ambiguous && !ff.engine.alternatives.empty())
           ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);
-        d->findings.push_back(ff);
-        fits->contrib[ax][P.id] = X.col(static_cast<int>(f)) * beta[static_cast<int>(f)];
+        screened->push_back(ff);
       }
-      fits->resid_after[ax] = e;
       break;
     }
   }
   return true;
 }
 
-bool ChooseExtension(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const std::vector<int>& train,
-                     const AxisFits& fits, const FlightDiagnoseOptions& opt, FlightDiagnosis* d, std::string* error) {
-  const FlightReplay& r = ctx.replay;
-  const int nt = static_cast<int>(train.size());
-  struct Estimate {
-    std::string id;
-    double value = 0, rel = 0;
-  };
-  std::map<std::string, std::vector<Estimate>> estimate;  // effect -> its estimates (axes, shapes)
-  for (const FlightFinding& ff : d->findings) {
-    const FlightHypothesis* pp = nullptr;
-    for (const FlightHypothesis& P : ps)
-      if (P.id == ff.param) pp = &P;
-    if (!pp || !pp->apply) continue;
-    // One effect, several estimates: the ground-effect shapes of one rotor are one effect
-    // (seen on several axes, or in other shapes).
-    const double rel = ff.se / std::max(std::abs(ff.value), 1e-300);
-    estimate[EffectGroup(ff.param)].push_back({ff.param, ff.value, rel});
+
+namespace {
+
+// The chi-square (1 dof) quantile exceeded with probability p.
+double ChiSquare1Above(double p) {
+  double lo = 0, hi = 40;
+  for (int i = 0; i < 100; ++i) {
+    const double z = 0.5 * (lo + hi);
+    (NormalTwoSided(z) > p ? lo : hi) = z;
   }
-  // The extended plant: each effect once. Each must make the replay better over all six axes
-  // on the fitted blocks (an estimate from one axis that makes another worse is not the cause
-  // there: two motors' lags seen as one on Fz show on Tz): effects in order of precision (the
-  // smallest relative standard error of their estimates), of an effect's estimates the one
-  // with the best replay over the six axes, kept when the sum over the axes of RSS / nominal
-  // RSS falls (relative standard errors of different shapes fitted on different axes do not
-  // say which shape fits the flight).
-  d->extended = ctx.plant;
-  std::vector<std::vector<Estimate>> order;
-  for (const auto& [group, es] : estimate) order.push_back(es);
-  auto best_rel = [](const std::vector<Estimate>& es) {
-    double b = 1e300;
-    for (const Estimate& e : es) b = std::min(b, e.rel);
-    return b;
-  };
-  std::sort(order.begin(), order.end(), [&](const auto& a, const auto& b) { return best_rel(a) < best_rel(b); });
-  double rss0[6];
-  auto cost = [&](const FlightReplay& rr) {
-    double c = 0;
-    for (int a = 0; a < 6; ++a) {
-      double s2 = 0;
-      for (int k : train) s2 += rr.residual(k, a) * rr.residual(k, a);
-      c += s2 / rss0[a];
-    }
-    return c;
-  };
+  return lo * lo;
+}
+
+// What `to` changes against `from`: per axis, the RMS over the fitted and held-out rows of the
+// difference of their residuals (the predicted effect, free of the measurement's noise).
+void Contribution(const CauseFit& from, const CauseFit& to, const FlightRows& rows, double out[6]) {
   for (int a = 0; a < 6; ++a) {
-    rss0[a] = 1e-300;
-    for (int k : train) rss0[a] += r.residual(k, a) * r.residual(k, a);
+    double s2 = 0;
+    int cnt = 0;
+    for (const std::vector<int>* rs : {&rows.train, &rows.held})
+      for (int k : *rs) s2 += std::pow(from.e(k, a) - to.e(k, a), 2), ++cnt;
+    out[a] = cnt ? std::sqrt(s2 / cnt) : 0.0;
   }
-  double c_now = 6.0;
-  // A linear effect found on several axes: each of its shapes also with one size fitted to
-  // all six axes at once (weights: the smallest effect worth a finding per axis), as a cause
-  // acts on all axes with one value.
-  auto joint_size = [&](const FlightHypothesis& P, const std::string& group) {
-    double num = 0, den = 0;
-    for (int a = 0; a < 6; ++a) {
-      const double w = a < 3 ? opt.min_force_n : opt.min_torque_nm;
-      Eigen::VectorXd y = fits.resid_after[a], S(nt);
-      for (const auto& [id, v] : fits.contrib[a])
-        if (EffectGroup(id) == group) y += v;
-      for (int i = 0; i < nt; ++i) S[i] = P.S(train[i], a);
-      num += S.dot(y) / (w * w);
-      den += S.squaredNorm() / (w * w);
-    }
-    return den > 0 ? num / den : 0.0;
+}
+
+// An effect worth a finding: on some axis it changes the residual by the smallest effect worth
+// a finding (RMS); *axis: where it changes most against that.
+bool WorthAFinding(const CauseFit& from, const CauseFit& to, const FlightRows& rows, int* axis) {
+  double c[6], best = 0;
+  Contribution(from, to, rows, c);
+  *axis = 0;
+  for (int a = 0; a < 6; ++a)
+    if (c[a] / rows.floor[a] > best) best = c[a] / rows.floor[a], *axis = a;
+  return best >= 1.0;
+}
+
+// A parameter's price in the parsimony penalty: an event also chooses its time on a grid.
+int Parameters(const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp) {
+  int k = 0;
+  for (int h : hyp) k += ps[h].id.rfind("event:", 0) == 0 ? 2 : 1;
+  return k;
+}
+
+// The held-out evidence for `to` over `from` in effectively independent samples (2 x the
+// log-likelihood ratio), less the BIC's price of the parameters it adds.
+double Evidence(const CauseFit& from, const CauseFit& to, const FlightRows& rows, double price) {
+  return (from.q_held - to.q_held) / rows.dof_rows - price;
+}
+
+// The weighted six-axis linear size of P on the fitted rows against the residual y, and its gain.
+double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
+  double num = 0, den = 0;
+  for (int a = 0; a < 6; ++a) {
+    const double w = 1.0 / (rows.scale[a] * rows.scale[a]);
+    for (int k : rows.train) num += w * P.S(k, a) * y(k, a), den += w * P.S(k, a) * P.S(k, a);
+  }
+  *gain = den > 0 ? num * num / den : 0.0;
+  return den > 0 ? num / den : 0.0;
+}
+
+std::string Names(const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp) {
+  std::string s;
+  for (int h : hyp) s += (s.empty() ? "" : " + ") + ps[h].id;
+  return s;
+}
+
+}  // namespace
+
+std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& residual,
+                                  const std::vector<FlightFinding>& screened, int top) {
+  std::set<int> out;
+  auto index = [&](const std::string& id) {
+    for (size_t i = 0; i < ps.size(); ++i)
+      if (ps[i].id == id) return static_cast<int>(i);
+    return -1;
   };
-  for (std::vector<Estimate> es : order) {
-    if (es.size() > 1) {
-      const std::string group = EffectGroup(es.front().id);
-      const size_t n_est = es.size();
-      for (size_t i = 0; i < n_est; ++i)
-        for (const FlightHypothesis& P : ps)
-          if (P.id == es[i].id && !P.nonlinear) {
-            const double c = joint_size(P, group);
-            if (std::abs(c) <= P.plausible) es.push_back({P.id, c, es[i].rel});
-          }
-    }
-    double c_best = 1e300;
-    sim::PlantParams q_best;
-    std::string what;
-    for (const Estimate& e : es)
-      for (const FlightHypothesis& P : ps) {
-        if (P.id != e.id) continue;
-        sim::PlantParams q = d->extended;
-        P.apply(&q, e.value);
-        FlightReplay rr;
-        if (!ReplayFlight(ctx.log, q, &rr, error, opt.smooth_hz)) return false;
-        const double c = cost(rr);
-        if (c < c_best) c_best = c, q_best = q, what = P.id + " = " + FmtG(e.value) + " " + P.unit;
-      }
-    if (c_best < c_now) {
-      d->extended = q_best;
-      c_now = c_best;
-      if (es.size() > 1) d->notes.push_back(what + " is written to the extended plant: of the effect's " + std::to_string(es.size()) + " estimates the best replay over the six axes");
-    } else if (!what.empty()) {
-      d->notes.push_back(what + " is not written to the extended plant: with it the replay is worse over the six axes (sum of RSS / nominal RSS " + FmtG(c_now) + " -> " + FmtG(c_best) + ")");
-    }
+  auto causal = [&](int i) { return i >= 0 && (ps[i].apply || ps[i].keys.empty()) && ps[i].id.rfind("condition:", 0) != 0; };
+  for (const FlightFinding& f : screened) {
+    if (causal(index(f.param))) out.insert(index(f.param));
+    for (const auto& al : f.engine.alternatives)
+      if (causal(index(al.id))) out.insert(index(al.id));
   }
+  std::vector<std::pair<double, int>> ranked;
+  for (size_t i = 0; i < ps.size(); ++i) {
+    if (!causal(static_cast<int>(i))) continue;
+    double g = 0;
+    LinearSize(ps[i], residual, rows, &g);
+    ranked.push_back({g, static_cast<int>(i)});
+  }
+  std::sort(ranked.begin(), ranked.end(), std::greater<>());
+  for (int i = 0; i < std::min<int>(top, static_cast<int>(ranked.size())); ++i)
+    if (ranked[i].first > 0) out.insert(ranked[i].second);
+  return std::vector<int>(out.begin(), out.end());
+}
+
+bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
+                  const std::vector<int>& candidates, const FlightDiagnoseOptions& opt, FlightDiagnosis* d, CauseFit* chosen,
+                  std::string* error) {
+  CauseFit null;
+  null.e = ctx.replay.residual;
+  ScoreResidual(rows, &null);
+  *chosen = null;
+  d->extended = ctx.plant;
+  const int m = std::max<int>(1, static_cast<int>(candidates.size()));
+  const double n_eff = std::max(2.0, rows.held.size() / rows.dof_rows);
+  // A cause must give, beyond the BIC's price of its parameters, more than the noise can give
+  // to the best of m candidates (Bonferroni); a second cause more than the noise can give to
+  // the best of m^2 pairs.
+  const double t_single = ChiSquare1Above(opt.engine.alpha / m);
+  const double t_more = ChiSquare1Above(opt.engine.alpha / (double(m) * m));
+  // Singles, each sized on the replay over the six axes.
+  std::vector<CauseFit> single;
+  for (int h : candidates) {
+    const FlightHypothesis& P = ps[h];
+    const std::string axis_note = RuledOutByAxis(P, null.e, rows);
+    if (!axis_note.empty()) {
+      d->notes.push_back(axis_note);
+      continue;
+    }
+    double g = 0;
+    const double c0 = LinearSize(P, null.e, rows, &g);
+    if (!(g > 0)) continue;
+    CauseFit f;
+    if (!SizeOnReplay(ctx, ps, rows, {h}, {c0}, &f, error)) return false;
+    if (f.at_bound >= 0) {
+      d->notes.push_back(P.id + ": the replay fits best at c = " + FmtG(f.size[0]) + " " + P.unit + ", the bound of what it can be (" +
+                         P.bound + "): not this cause");
+      continue;
+    }
+    bool worse = false;
+    for (int a = 0; a < 6 && !worse; ++a)
+      if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
+        d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
+                           " worse, " + FmtG(null.held_rms[a]) + " -> " + FmtG(f.held_rms[a]) + ": not this cause (" + kFlightAxis[a] +
+                           " rules it out)");
+        worse = true;
+      }
+    if (!worse) single.push_back(std::move(f));
+  }
+  const double log_n = std::log(n_eff);
+  auto penalised = [&](const CauseFit& f) { return f.q_held / rows.dof_rows + log_n * Parameters(ps, f.hyp); };
+  std::sort(single.begin(), single.end(), [&](const CauseFit& a, const CauseFit& b) { return penalised(a) < penalised(b); });
+  if (single.empty()) return true;
+  int axis = -1;
+  const double e1 = Evidence(null, single[0], rows, log_n * Parameters(ps, single[0].hyp));
+  const std::string best = ps[single[0].hyp[0]].id;
+  if (!WorthAFinding(null, single[0], rows, &axis) || e1 < t_single) {
+    d->notes.push_back("the best single cause, " + best + " (c = " + FmtG(single[0].size[0]) + " " + ps[single[0].hyp[0]].unit +
+                       "), " + (e1 < t_single ? "is not significant on the held-out blocks (evidence " + FmtG(e1) + " < " + FmtG(t_single) + ")"
+                                              : std::string("explains less than the smallest effect worth a finding on every axis")) +
+                       ": no cause named");
+    return true;
+  }
+  CauseFit M = single[0];
+  // More causes only where they beat the chosen ones by more than the noise can give.
+  for (int round = 0; round < 2; ++round) {
+    CauseFit best_more;
+    double e_best = 0;
+    int tried = 0;
+    for (const CauseFit& s : single) {
+      const int h = s.hyp[0];
+      bool same = false;
+      for (int c : M.hyp) same |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
+      if (same) continue;
+      if (++tried > 5) break;
+      std::vector<int> hyp = M.hyp;
+      std::vector<double> init = M.size;
+      hyp.push_back(h);
+      init.push_back(s.size[0]);
+      CauseFit f;
+      if (!SizeOnReplay(ctx, ps, rows, hyp, init, &f, error)) return false;
+      if (f.at_bound >= 0) continue;
+      const double e = Evidence(M, f, rows, log_n * (Parameters(ps, f.hyp) - Parameters(ps, M.hyp)));
+      if (e > e_best) e_best = e, best_more = std::move(f);
+    }
+    if (best_more.hyp.empty() || !WorthAFinding(M, best_more, rows, &axis) || e_best < t_more) {
+      if (!best_more.hyp.empty())
+        d->notes.push_back(Names(ps, best_more.hyp) + " is not named over " + Names(ps, M.hyp) + ": evidence " + FmtG(e_best) +
+                           (e_best < t_more ? " < " + FmtG(t_more) : std::string(", less than an effect worth a finding")));
+      break;
+    }
+    M = std::move(best_more);
+  }
+  *chosen = M;
+  // Each cause: its alternatives (the chosen fit with another single cause in its place, as
+  // good), the axes it shows on, the finding per axis.
+  for (size_t j = 0; j < M.hyp.size(); ++j) {
+    const FlightHypothesis& P = ps[M.hyp[j]];
+    std::vector<Alternative> alts;
+    for (const CauseFit& s : single) {
+      const int h = s.hyp[0];
+      bool in = false;
+      for (int c : M.hyp) in |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
+      if (in) continue;
+      CauseFit alt;
+      if (M.hyp.size() == 1) {
+        alt = s;
+      } else {
+        std::vector<int> hyp = M.hyp;
+        std::vector<double> init = M.size;
+        hyp[j] = h;
+        init[j] = s.size[0];
+        if (!SizeOnReplay(ctx, ps, rows, hyp, init, &alt, error)) return false;
+      }
+      double dl = 0;
+      if (!AsGood(M, alt, rows, opt.engine.ambiguity_log_ratio, log_n * (Parameters(ps, alt.hyp) - Parameters(ps, M.hyp)), &dl))
+        continue;
+      Alternative al;
+      al.id = ps[h].id;
+      al.cause = ps[h].cause;
+      al.form = ps[h].law;
+      al.delta_loglik = dl;
+      alts.push_back(al);
+    }
+    // What this cause adds: the residual without it, against the residual with it.
+    std::vector<int> rest_h;
+    std::vector<double> rest_c;
+    for (size_t i = 0; i < M.hyp.size(); ++i)
+      if (i != j) rest_h.push_back(M.hyp[i]), rest_c.push_back(M.size[i]);
+    CauseFit without;
+    if (!EvaluateCauses(ctx, ps, rest_h, rest_c, &without.e, error)) return false;
+    ScoreResidual(rows, &without);
+    double contrib[6], best_ratio = 0;
+    Contribution(without, M, rows, contrib);
+    int best_axis = 0;
+    for (int a = 0; a < 6; ++a)
+      if (contrib[a] / rows.floor[a] > best_ratio) best_ratio = contrib[a] / rows.floor[a], best_axis = a;
+    const double ev = Evidence(without, M, rows, log_n * (Parameters(ps, M.hyp) - Parameters(ps, rest_h)));
+    for (int a = 0; a < 6; ++a) {
+      if (a != best_axis && contrib[a] < rows.floor[a]) continue;
+      FlightFinding ff;
+      ff.axis = kFlightAxis[a];
+      ff.param = P.id;
+      ff.plant_keys = P.keys;
+      ff.cause = P.cause;
+      ff.law = P.law;
+      ff.unit = P.unit;
+      ff.value = M.size[j];
+      ff.se = M.se[j];
+      Finding& en = ff.engine;
+      en.hypothesis.id = P.id;
+      en.hypothesis.cause = P.cause;
+      en.hypothesis.form = P.law;
+      en.variables = {P.var};
+      en.f_stat = ev;
+      en.threshold = M.hyp.size() > 1 ? t_more : t_single;
+      en.p_value = NormalTwoSided(std::sqrt(std::max(ev, 0.0)));
+      en.hypotheses_tested = m;
+      en.effect_rms = contrib[a];
+      en.noise = rows.noise[a];
+      en.coef = M.size[j];
+      en.coefs = {M.size[j]};
+      en.rmse_before = without.held_rms[a];
+      en.rmse_after = M.held_rms[a];
+      en.ambiguous = !alts.empty();
+      en.alternatives = alts;
+      en.evidence_variable = P.var;
+      for (int k : rows.train) {
+        en.evidence_x.push_back(P.x[k]);
+        en.evidence_before.push_back(without.e(k, a));
+        en.evidence_after.push_back(M.e(k, a));
+      }
+      if (en.ambiguous) ff.experiment = Manoeuvre(P.id, alts.front().id);
+      d->findings.push_back(ff);
+    }
+    if (P.apply)
+      P.apply(&d->extended, M.size[j]);
+    else
+      d->notes.push_back(P.id + " is a world change, not a plant key: the extended plant does not carry it");
+  }
+  if (M.hyp.size() > 1) d->notes.push_back("a combination, " + Names(ps, M.hyp) + ", sized together on the replay");
   return true;
 }
 

@@ -43,8 +43,8 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
     for (size_t f = 0; f < fparam.size(); ++f) {
       const bool is_nl = std::find(nl.begin(), nl.end(), static_cast<int>(f)) != nl.end();
       if (is_nl) {
-        const double lim = ps[fparam[f]].plausible;
-        const double nc = std::clamp(c[static_cast<int>(f)] + b[static_cast<int>(f)], -lim, lim);
+        const FlightHypothesis& P = ps[fparam[f]];
+        const double nc = std::clamp(c[static_cast<int>(f)] + b[static_cast<int>(f)], P.lo, P.hi);
         step = std::max(step, std::abs(nc - c[static_cast<int>(f)]));
         c[static_cast<int>(f)] = nc;
       } else {
@@ -62,8 +62,8 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
   return true;
 }
 
-Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
-  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+Eigen::MatrixXd HacMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
+  const int n = static_cast<int>(X.rows());
   const double ee = e.squaredNorm();
   int L = static_cast<int>(std::ceil(8 * kernel_sigma_rows));
   if (ee > 0) {
@@ -80,8 +80,125 @@ Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e
     const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
     S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
   }
+  return S;
+}
+
+Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
+  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+  const Eigen::MatrixXd S = HacMeat(X, e, kernel_sigma_rows);
   const Eigen::MatrixXd B = (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
   return B * S * B * (static_cast<double>(n) / std::max(n - p, 1));
+}
+
+bool EvaluateCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp,
+                    const std::vector<double>& size, Eigen::MatrixXd* e, std::string* error) {
+  sim::PlantParams q = ctx.plant;
+  bool changed = false;
+  for (size_t j = 0; j < hyp.size(); ++j)
+    if (ps[hyp[j]].apply) ps[hyp[j]].apply(&q, size[j]), changed = true;
+  if (changed) {
+    FlightReplay rr;
+    if (!ReplayFlight(ctx.log, q, &rr, error, ctx.replay.smooth_hz)) return false;
+    *e = rr.residual;
+  } else {
+    *e = ctx.replay.residual;
+  }
+  for (size_t j = 0; j < hyp.size(); ++j)
+    if (!ps[hyp[j]].apply) *e -= ps[hyp[j]].S * size[j];
+  return true;
+}
+
+void ScoreResidual(const FlightRows& rows, CauseFit* fit) {
+  const Eigen::MatrixXd& e = fit->e;
+  double w[6];
+  for (int a = 0; a < 6; ++a) w[a] = 1.0 / (rows.scale[a] * rows.scale[a]);
+  fit->q_train = fit->q_held = 0;
+  fit->q_block.assign(rows.held_blocks, 0.0);
+  for (int k : rows.train)
+    for (int a = 0; a < 6; ++a) fit->q_train += w[a] * e(k, a) * e(k, a);
+  double ss[6] = {};
+  for (size_t i = 0; i < rows.held.size(); ++i) {
+    const int k = rows.held[i];
+    for (int a = 0; a < 6; ++a) {
+      const double q = w[a] * e(k, a) * e(k, a);
+      fit->q_held += q;
+      fit->q_block[rows.held_block[i]] += q;
+      ss[a] += e(k, a) * e(k, a);
+    }
+  }
+  for (int a = 0; a < 6; ++a) fit->held_rms[a] = rows.held.empty() ? 0.0 : std::sqrt(ss[a] / rows.held.size());
+}
+
+bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
+                  const std::vector<int>& hyp, const std::vector<double>& init, CauseFit* out, std::string* error) {
+  const int m = static_cast<int>(hyp.size()), nt = static_cast<int>(rows.train.size());
+  std::vector<double> c(m);
+  bool any_nonlinear = false;
+  for (int j = 0; j < m; ++j) {
+    const FlightHypothesis& P = ps[hyp[j]];
+    c[j] = std::clamp(init[j], P.lo, P.hi);
+    any_nonlinear |= P.nonlinear;
+  }
+  double sw[6];
+  for (int a = 0; a < 6; ++a) sw[a] = 1.0 / rows.scale[a];
+  Eigen::MatrixXd e, A(6 * nt, m);
+  Eigen::VectorXd b(6 * nt);
+  std::vector<bool> pushed(m, false);  // the last step wanted to leave the bounds
+  const int iterations = any_nonlinear ? 8 : 2;
+  for (int it = 0; it <= iterations; ++it) {
+    if (!EvaluateCauses(ctx, ps, hyp, c, &e, error)) return false;
+    if (it == iterations) break;
+    for (int j = 0; j < m; ++j) {
+      const FlightHypothesis& P = ps[hyp[j]];
+      if (!P.nonlinear) {
+        for (int a = 0; a < 6; ++a)
+          for (int i = 0; i < nt; ++i) A(a * nt + i, j) = -sw[a] * P.S(rows.train[i], a);
+        continue;
+      }
+      std::vector<double> c2 = c;
+      double h = P.step + 0.1 * std::abs(c[j]);
+      if (c[j] + h > P.hi) h = -h;
+      c2[j] += h;
+      Eigen::MatrixXd e2;
+      if (!EvaluateCauses(ctx, ps, hyp, c2, &e2, error)) return false;
+      for (int a = 0; a < 6; ++a)
+        for (int i = 0; i < nt; ++i) A(a * nt + i, j) = sw[a] * (e2(rows.train[i], a) - e(rows.train[i], a)) / h;
+    }
+    for (int a = 0; a < 6; ++a)
+      for (int i = 0; i < nt; ++i) b[a * nt + i] = -sw[a] * e(rows.train[i], a);
+    const Eigen::VectorXd delta = SolveLeastSquares(A, b);
+    double moved = 0;
+    for (int j = 0; j < m; ++j) {
+      const FlightHypothesis& P = ps[hyp[j]];
+      const double want = c[j] + delta[j];
+      const double nc = std::clamp(want, P.lo, P.hi);
+      pushed[j] = want != nc;
+      const double scale = std::max(std::abs(nc), P.nonlinear ? P.step : 1e-9);
+      moved = std::max(moved, std::abs(nc - c[j]) / scale);
+      c[j] = nc;
+    }
+    if (moved < 1e-3 && it > 0) {
+      if (!EvaluateCauses(ctx, ps, hyp, c, &e, error)) return false;
+      break;
+    }
+  }
+  out->hyp = hyp;
+  out->size = c;
+  out->e = e;
+  out->at_bound = -1;
+  for (int j = 0; j < m; ++j)
+    if (pushed[j]) out->at_bound = j;
+  ScoreResidual(rows, out);
+  // Standard errors at the solution: the weighted stacked problem, Newey-West per axis.
+  for (int a = 0; a < 6; ++a)
+    for (int i = 0; i < nt; ++i) b[a * nt + i] = sw[a] * e(rows.train[i], a);
+  const Eigen::MatrixXd Binv = (A.transpose() * A).completeOrthogonalDecomposition().pseudoInverse();
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(m, m);
+  for (int a = 0; a < 6; ++a) meat += HacMeat(A.middleRows(a * nt, nt), b.segment(a * nt, nt), rows.kernel_sigma_rows);
+  const Eigen::MatrixXd cov = Binv * meat * Binv * (static_cast<double>(6 * nt) / std::max(6 * nt - m, 1));
+  out->se.resize(m);
+  for (int j = 0; j < m; ++j) out->se[j] = std::sqrt(std::max(cov(j, j), 0.0));
+  return true;
 }
 
 }  // namespace flt::diagnose

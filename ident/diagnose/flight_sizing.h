@@ -24,10 +24,50 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
                      const std::vector<int>& train, int ax, const Eigen::VectorXd& y, Eigen::MatrixXd* X,
                      Eigen::VectorXd* beta, Eigen::VectorXd* z_out, std::string* error);
 
+// The rows and weights of a six-axis comparison of causes on the replay.
+struct FlightRows {
+  std::vector<int> train, held;  // interval indices: fitted blocks, held-out blocks
+  std::vector<int> held_block;   // per held row: its held-out block, 0 .. held_blocks - 1
+  int held_blocks = 0;
+  double noise[6] = {};          // per axis: the noise floor (RMS through the low-pass)
+  double scale[6] = {};          // per axis: the weight is 1 / scale^2 (the noise, at least the floor)
+  double floor[6] = {};          // per axis: the smallest effect worth a finding (RMS)
+  double dof_rows = 1;           // rows per effectively independent sample of a sum of squared noise
+  double kernel_sigma_rows = 0;  // the low-pass kernel's standard deviation, rows
+};
+
+// A set of causes (hypotheses) sized together on the replay.
+struct CauseFit {
+  std::vector<int> hyp;             // indices into the hypotheses
+  std::vector<double> size, se;     // per cause: the change and its standard error
+  Eigen::MatrixXd e;                // n x 6: the residual with the changes applied
+  double q_train = 0, q_held = 0;   // weighted sums of squares (1 / scale^2 per axis)
+  std::vector<double> q_block;      // per held-out block
+  double held_rms[6] = {};          // per axis, held-out
+  int at_bound = -1;                // a cause whose size sits at its physical bound (index into hyp), or -1
+};
+
+// The residual (n x 6) with the changes `size` of the hypotheses `hyp` applied: a replay with the
+// plant keys changed, minus S c of those without a plant key (world changes, linear).
+bool EvaluateCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp,
+                    const std::vector<double>& size, Eigen::MatrixXd* e, std::string* error);
+
+// Sizes the hypotheses `hyp` together on the replay: Gauss-Newton on the weighted six-axis sum of
+// squares over the fitted rows, from `init` (a linear estimate), each size kept within its
+// physical bounds; Jacobians: -S for the linear hypotheses, replays for the nonlinear ones.
+// Standard errors: per axis Newey-West on the weighted residual, summed over the axes.
+bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
+                  const std::vector<int>& hyp, const std::vector<double>& init, CauseFit* out, std::string* error);
+
+// The weighted sums of squares of a residual (n x 6) over the rows (train, held, per block).
+void ScoreResidual(const FlightRows& rows, CauseFit* fit);
+
 // Covariance of least-squares coefficients (X, residual e) from the residual's own
 // autocorrelation (Newey-West: the score's autocovariances up to lag L, Bartlett weights).
 // L: the first lag at which the residual's autocorrelation is within its noise (2/sqrt(n)), at
 // least the low-pass kernel's width (8 sigma), at most n/4.
 Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows);
+// Its middle: the scores' long-run covariance (without the n / (n - p) factor).
+Eigen::MatrixXd HacMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows);
 
 }  // namespace flt::diagnose
