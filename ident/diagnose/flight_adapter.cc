@@ -1,7 +1,10 @@
 #include "ident/diagnose/flight_adapter.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -119,7 +122,10 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   rows.held_blocks = static_cast<int>(block_index.size());
   rows.kernel_sigma_rows = kernel_sigma;
   const FlightContext ctx{log, plant, r};
+  auto T0 = std::chrono::steady_clock::now();
+  auto tick = [&](const char* what) { if (std::getenv("FLOAT_DIAG_TIMING")) { auto t1 = std::chrono::steady_clock::now(); std::fprintf(stderr, "%s %.3f\n", what, std::chrono::duration<double>(t1 - T0).count()); T0 = t1; } };
   if (!EstimateNoiseFloor(ctx, used, &rows, error)) return false;
+  tick("noise");
   for (int a = 0; a < 6; ++a) {
     rows.floor[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
     // Weights 1 / scale^2: the noise, but never below the smallest effect worth a finding (an
@@ -131,16 +137,19 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   d.noise_dof_rows = rows.dof_rows;
   const std::vector<FlightHypothesis> ps = BuildFlightHypotheses(ctx, error);
   if (ps.empty()) return false;
+  tick("hypotheses");
   std::set<std::string> responses;
   if (!Responses(log, &responses, error)) return false;
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
   std::vector<FlightFinding> screened;
   if (!DiagnoseAxes(ctx, ps, rows.train, responses, opt, kernel_sigma, &screened, &d.notes, error)) return false;
+  tick("engine");
   std::vector<int> candidates;
   for (int h : ScreenCandidates(ps, rows, r.residual, screened, opt.screen_top))
     if (!responses.count(ps[h].var)) candidates.push_back(h);
   CauseFit chosen;
   if (!SelectCauses(ctx, ps, rows, candidates, opt, &d, &chosen, error)) return false;
+  tick("select");
   FindUnexplained(ctx, ps, rows, chosen, &d);
   if (!ReplayFlight(log, d.extended, &d.after, error, opt.smooth_hz)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);

@@ -139,6 +139,12 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
 
 namespace {
 
+// Linear singles sized on the replay after the screen: the best this many.
+constexpr size_t kResized = 4;
+// A candidate whose linear fit changes no axis by this fraction of an effect worth a finding is
+// not sized on the replay (a lag far from the plant's can be larger than its secant says).
+constexpr double kNear = 0.3;
+
 // The chi-square (1 dof) quantile exceeded with probability p.
 double ChiSquare1Above(double p) {
   double lo = 0, hi = 40;
@@ -247,6 +253,25 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   const double t_single = ChiSquare1Above(opt.engine.alpha / m);
   const double t_more = ChiSquare1Above(opt.engine.alpha / (double(m) * m));
   // Singles, each sized on the replay over the six axes.
+  // A single cause stands unless its size sits at its bound or it makes some axis worse.
+  auto stands = [&](const CauseFit& f) {
+    const FlightHypothesis& P = ps[f.hyp[0]];
+    if (f.at_bound >= 0) {
+      d->notes.push_back(P.id + ": the replay fits best at c = " + FmtG(f.size[0]) + " " + P.unit + ", the bound of what it can be (" +
+                         P.bound + "): not this cause");
+      return false;
+    }
+    for (int a = 0; a < 6; ++a)
+      if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
+        d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
+                           " worse, " + FmtG(null.held_rms[a]) + " -> " + FmtG(f.held_rms[a]) + ": not this cause (" + kFlightAxis[a] +
+                           " rules it out)");
+        return false;
+      }
+    return true;
+  };
+  // Singles: the nonlinear ones sized on the replay, the linear ones first by their sensitivity
+  // (a screen) and the best of those again on the replay.
   std::vector<CauseFit> single;
   for (int h : candidates) {
     const FlightHypothesis& P = ps[h];
@@ -258,26 +283,41 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
     double g = 0;
     const double c0 = LinearSize(P, null.e, rows, &g);
     if (!(g > 0)) continue;
-    CauseFit f;
-    if (!SizeOnReplay(ctx, ps, rows, {h}, {c0}, &f, error)) return false;
-    if (f.at_bound >= 0) {
-      d->notes.push_back(P.id + ": the replay fits best at c = " + FmtG(f.size[0]) + " " + P.unit + ", the bound of what it can be (" +
-                         P.bound + "): not this cause");
-      continue;
+    // Linearly it would not come near an effect worth a finding on any axis: not sized.
+    bool near = false;
+    for (int a = 0; a < 6 && !near; ++a) {
+      double s2 = 0;
+      for (int k : rows.train) s2 += P.S(k, a) * P.S(k, a);
+      near = std::abs(c0) * std::sqrt(s2 / rows.train.size()) >= kNear * rows.floor[a];
     }
-    bool worse = false;
-    for (int a = 0; a < 6 && !worse; ++a)
-      if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
-        d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
-                           " worse, " + FmtG(null.held_rms[a]) + " -> " + FmtG(f.held_rms[a]) + ": not this cause (" + kFlightAxis[a] +
-                           " rules it out)");
-        worse = true;
-      }
-    if (!worse) single.push_back(std::move(f));
+    if (!near) continue;
+    CauseFit f;
+    if (P.nonlinear) {
+      if (!SizeOnReplay(ctx, ps, rows, {h}, {c0}, &f, error)) return false;
+    } else {
+      SizeLinear(ps, rows, null.e, {h}, &f);
+    }
+    if (stands(f)) single.push_back(std::move(f));
   }
   const double log_n = std::log(n_eff);
   auto penalised = [&](const CauseFit& f) { return f.q_held / rows.dof_rows + log_n * Parameters(ps, f.hyp); };
-  std::sort(single.begin(), single.end(), [&](const CauseFit& a, const CauseFit& b) { return penalised(a) < penalised(b); });
+  auto by_score = [&](const CauseFit& a, const CauseFit& b) { return penalised(a) < penalised(b); };
+  std::sort(single.begin(), single.end(), by_score);
+  {
+    std::vector<CauseFit> resized;
+    for (size_t i = 0; i < single.size(); ++i) {
+      const FlightHypothesis& P = ps[single[i].hyp[0]];
+      if (i >= kResized || P.nonlinear || !P.apply) {
+        resized.push_back(std::move(single[i]));
+        continue;
+      }
+      CauseFit f;
+      if (!SizeOnReplay(ctx, ps, rows, single[i].hyp, single[i].size, &f, error)) return false;
+      if (stands(f)) resized.push_back(std::move(f));
+    }
+    single = std::move(resized);
+    std::sort(single.begin(), single.end(), by_score);
+  }
   if (single.empty()) return true;
   int axis = -1;
   const double e1 = Evidence(null, single[0], rows, log_n * Parameters(ps, single[0].hyp));
@@ -325,11 +365,13 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (size_t j = 0; j < M.hyp.size(); ++j) {
     const FlightHypothesis& P = ps[M.hyp[j]];
     std::vector<Alternative> alts;
+    int sized = 0;
     for (const CauseFit& s : single) {
       const int h = s.hyp[0];
       bool in = false;
       for (int c : M.hyp) in |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
       if (in) continue;
+      if (M.hyp.size() > 1 && ++sized > 4) break;  // the best four singles: the others fit worse alone
       CauseFit alt;
       if (M.hyp.size() == 1) {
         alt = s;

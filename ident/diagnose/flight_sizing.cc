@@ -129,6 +129,52 @@ void ScoreResidual(const FlightRows& rows, CauseFit* fit) {
   for (int a = 0; a < 6; ++a) fit->held_rms[a] = rows.held.empty() ? 0.0 : std::sqrt(ss[a] / rows.held.size());
 }
 
+namespace {
+
+// Standard errors of sizes fitted on the weighted stacked rows A (6 nt x m, axis-major) with the
+// weighted residual b: Newey-West per axis, summed over the axes.
+std::vector<double> StackedSe(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int nt, double kernel_sigma_rows) {
+  const int m = static_cast<int>(A.cols());
+  const Eigen::MatrixXd Binv = (A.transpose() * A).completeOrthogonalDecomposition().pseudoInverse();
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(m, m);
+  for (int a = 0; a < 6; ++a) meat += HacMeat(A.middleRows(a * nt, nt), b.segment(a * nt, nt), kernel_sigma_rows);
+  const Eigen::MatrixXd cov = Binv * meat * Binv * (static_cast<double>(6 * nt) / std::max(6 * nt - m, 1));
+  std::vector<double> se(m);
+  for (int j = 0; j < m; ++j) se[j] = std::sqrt(std::max(cov(j, j), 0.0));
+  return se;
+}
+
+}  // namespace
+
+void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& base,
+                const std::vector<int>& hyp, CauseFit* out) {
+  const int m = static_cast<int>(hyp.size()), nt = static_cast<int>(rows.train.size());
+  Eigen::MatrixXd A(6 * nt, m);
+  Eigen::VectorXd b(6 * nt);
+  for (int a = 0; a < 6; ++a) {
+    const double sw = 1.0 / rows.scale[a];
+    for (int i = 0; i < nt; ++i) {
+      b[a * nt + i] = sw * base(rows.train[i], a);
+      for (int j = 0; j < m; ++j) A(a * nt + i, j) = sw * ps[hyp[j]].S(rows.train[i], a);
+    }
+  }
+  const Eigen::VectorXd c = SolveLeastSquares(A, b);
+  out->hyp = hyp;
+  out->size.resize(m);
+  out->at_bound = -1;
+  out->e = base;
+  for (int j = 0; j < m; ++j) {
+    const FlightHypothesis& P = ps[hyp[j]];
+    out->size[j] = std::clamp(c[j], P.lo, P.hi);
+    if (out->size[j] != c[j]) out->at_bound = j;
+    out->e -= P.S * out->size[j];
+  }
+  ScoreResidual(rows, out);
+  for (int a = 0; a < 6; ++a)
+    for (int i = 0; i < nt; ++i) b[a * nt + i] = out->e(rows.train[i], a) / rows.scale[a];
+  out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+}
+
 bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
                   const std::vector<int>& hyp, const std::vector<double>& init, CauseFit* out, std::string* error) {
   const int m = static_cast<int>(hyp.size()), nt = static_cast<int>(rows.train.size());
@@ -144,7 +190,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   Eigen::MatrixXd e, A(6 * nt, m);
   Eigen::VectorXd b(6 * nt);
   std::vector<bool> pushed(m, false);  // the last step wanted to leave the bounds
-  const int iterations = any_nonlinear ? 8 : 2;
+  const int iterations = any_nonlinear ? 6 : 1;
   for (int it = 0; it <= iterations; ++it) {
     if (!EvaluateCauses(ctx, ps, hyp, c, &e, error)) return false;
     if (it == iterations) break;
@@ -177,7 +223,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       moved = std::max(moved, std::abs(nc - c[j]) / scale);
       c[j] = nc;
     }
-    if (moved < 1e-3 && it > 0) {
+    if (moved < 3e-3 && it > 0) {
       if (!EvaluateCauses(ctx, ps, hyp, c, &e, error)) return false;
       break;
     }
@@ -192,12 +238,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   // Standard errors at the solution: the weighted stacked problem, Newey-West per axis.
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = sw[a] * e(rows.train[i], a);
-  const Eigen::MatrixXd Binv = (A.transpose() * A).completeOrthogonalDecomposition().pseudoInverse();
-  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(m, m);
-  for (int a = 0; a < 6; ++a) meat += HacMeat(A.middleRows(a * nt, nt), b.segment(a * nt, nt), rows.kernel_sigma_rows);
-  const Eigen::MatrixXd cov = Binv * meat * Binv * (static_cast<double>(6 * nt) / std::max(6 * nt - m, 1));
-  out->se.resize(m);
-  for (int j = 0; j < m; ++j) out->se[j] = std::sqrt(std::max(cov(j, j), 0.0));
+  out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
   return true;
 }
 

@@ -59,6 +59,12 @@ bool EvaluateCauses(const FlightContext& ctx, const std::vector<FlightHypothesis
 bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
                   const std::vector<int>& hyp, const std::vector<double>& init, CauseFit* out, std::string* error);
 
+// The same for linear hypotheses without a replay: the weighted least-squares fit of `base` (a
+// residual, n x 6) on their sensitivities; the residual base - S c. A screen: the chosen causes
+// are sized on the replay.
+void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& base,
+                const std::vector<int>& hyp, CauseFit* out);
+
 // The weighted sums of squares of a residual (n x 6) over the rows (train, held, per block).
 void ScoreResidual(const FlightRows& rows, CauseFit* fit);
 
