@@ -21,7 +21,9 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
       "     every auxiliary column as an offset, a gain on the predicted force (battery sag) or an\n"
       "     interaction with an input, time (drift, warm-up), the command history (hysteresis);\n"
       "  3. greedy selection: nested F-tests with a Bonferroni correction over the dictionary, a minimum\n"
-      "     effect size and a gain on time-blocked held-out folds; re-test after each acceptance.\n"
+      "     effect size and a gain on held-out folds (runs of rows as long as the residual stays\n"
+      "     correlated, dealt to the folds in turn: one row for a table of steady averages, so a fold\n"
+      "     is not one range of a sweep's command); re-test after each acceptance.\n"
       "     Causes that fit about equally well are reported as ambiguous, with the experiment that\n"
       "     would separate them.\n"
       "Any numeric column of the log other than the inputs and the measured forces is a candidate.\n"
@@ -49,7 +51,7 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
   cmd->add_option("--json", a->json_out, "write the findings here (JSON)");
   cmd->add_option("-o,--output", a->model_out, "write the extended model here (only components with findings change)");
   cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the log")->capture_default_str()->check(CLI::Range(1e-9, 0.5));
-  cmd->add_option("--folds", a->opt.engine.folds, "time-blocked held-out folds")->capture_default_str()->check(CLI::Range(2, 20));
+  cmd->add_option("--folds", a->opt.engine.folds, "held-out folds (runs of the residual's correlation length, dealt in turn)")->capture_default_str()->check(CLI::Range(2, 20));
   cmd->add_option("--min-effect", a->opt.engine.min_effect, "minimum effect RMS as a share of the noise")->capture_default_str();
   cmd->add_option("--max-findings", a->opt.engine.max_findings, "per component")->capture_default_str()->check(CLI::Range(0, 10));
   cmd->add_option("--time-column", a->opt.time_column, "time channel (s) for drift hypotheses")->capture_default_str();

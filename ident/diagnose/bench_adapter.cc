@@ -434,6 +434,13 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
   return true;
 }
 
+// How the held-out folds were cut, in words (engine.h, Options::heldout_blocks_by_correlation).
+static std::string HeldoutScheme(const Diagnosis& c) {
+  if (c.heldout_block_rows <= 0) return "time-blocked: contiguous in row order";
+  return "runs of " + std::to_string(c.heldout_block_rows) + " row" + (c.heldout_block_rows == 1 ? "" : "s") +
+         " (the residual's correlation length) dealt to the folds in turn";
+}
+
 json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
   json doc;
   doc["format"] = "float-diagnose";
@@ -476,7 +483,7 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
         fj["evidence"]["after"] = f.evidence_after;
       }
       fj["heldout"] = {{"rmse_before", f.rmse_before}, {"rmse_after", f.rmse_after}, {"r2_before", f.r2_before},
-                       {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", "contiguous in row (time) order"}};
+                       {"r2_after", f.r2_after}, {"folds", opt.engine.folds}, {"blocked", HeldoutScheme(c)}};
       fj["coefs"] = f.coefs;
       if (!f.mechanism.empty())
         fj["mechanism"] = {{"text", f.mechanism}, {"variables", f.mechanism_variables}, {"p_value", f.mechanism_p},
@@ -517,6 +524,7 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
                                          {"lag1_p", r.lag1_p}, {"durbin_watson", r.durbin_watson}, {"bins", bins}}},
                           {"heldout_rmse_model_refit", c.heldout_rmse_model},
                           {"heldout_rmse_extended", c.heldout_rmse_extended},
+                          {"heldout_scheme", HeldoutScheme(c)},
                           {"findings", c.findings.size()},
                           {"notes", notes}};
     json rc = json::array();
@@ -559,7 +567,7 @@ std::string FormatDiagnosis(const BenchDiagnosis& d) {
       s += std::string("  FINDING") + (f.ambiguous ? " (ambiguous)" : "") + ": " + f.hypothesis.cause + "\n";
       s += "    form " + f.hypothesis.form + ", p = " + Fmt(f.p_value, "%.2g") + " (threshold " + Fmt(f.threshold, "%.2g") +
            "), effect " + Fmt(f.effect_rms) + " vs noise " + Fmt(f.noise) + "\n";
-      s += "    held out (time-blocked): RMSE " + Fmt(f.rmse_before) + " -> " + Fmt(f.rmse_after) + ", R^2 " +
+      s += "    held out (" + HeldoutScheme(c) + "): RMSE " + Fmt(f.rmse_before) + " -> " + Fmt(f.rmse_after) + ", R^2 " +
            Fmt(f.r2_before, "%.5f") + " -> " + Fmt(f.r2_after, "%.5f") + "\n";
       if (!f.mechanism.empty()) s += "    mechanism: " + f.mechanism + "\n";
       for (size_t k = 0; k < f.forms.size() && f.forms.size() > 1; ++k)
@@ -654,7 +662,7 @@ bool ExtendModel(const ModelFile& model, const BenchDiagnosis& d, const std::str
     comp.extra["diagnose"] = {{"findings", added},
                               {"heldout_rmse_before", c.heldout_rmse_model},
                               {"heldout_rmse_after", c.heldout_rmse_extended},
-                              {"rmse_cv_note", "rmse_cv here is the time-blocked held-out RMSE of the extended fit"}};
+                              {"rmse_cv_note", "rmse_cv here is the held-out RMSE of the extended fit (" + HeldoutScheme(c) + ")"}};
     for (const auto& f : c.findings) summary.push_back(c.component + ": " + f.hypothesis.id);
     *out = trial;
   }

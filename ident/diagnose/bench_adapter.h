@@ -33,6 +33,9 @@
 namespace flt::diagnose {
 
 struct BenchOptions {
+  // A bench log is a sweep of setpoints in row order: held-out folds are runs of the residual's
+  // correlation length dealt in turn, not ranges of the sweep (engine.h).
+  BenchOptions() { engine.heldout_blocks_by_correlation = true; }
   Options engine;  // engine.alpha bounds false findings in the whole log (split over components)
   std::string time_column = "t";
   double split_tol = 1e-6;

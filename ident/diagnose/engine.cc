@@ -44,26 +44,46 @@ struct Heldout {
 };
 
 // K contiguous blocks in row order; each predicted from a fit on the others.
-Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds) {
+// Held-out RMSE over `folds` folds. block <= 0: each fold one contiguous range of rows (time-
+// blocked). block > 0: runs of `block` rows dealt to the folds in turn (run j to fold j mod K),
+// so a fold is not one range of a sweep's command (see Options::heldout_blocks_by_correlation).
+Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds, int block = 0) {
   const int n = static_cast<int>(y.size());
   // Each block needs at least 2 rows (an 11-step thrust-stand sweep still gets 5 blocks).
   folds = std::max(2, std::min(folds, n / 2));
+  std::vector<int> fold(n);
+  for (int r = 0; r < n; ++r)
+    fold[r] = block > 0 ? (r / block) % folds : static_cast<int>(static_cast<long long>(r) * folds / n);
   double sse = 0;
   for (int k = 0; k < folds; ++k) {
-    const int lo = static_cast<int>(static_cast<long long>(n) * k / folds);
-    const int hi = static_cast<int>(static_cast<long long>(n) * (k + 1) / folds);
-    Eigen::MatrixXd Dt(n - (hi - lo), D.cols());
-    Eigen::VectorXd yt(n - (hi - lo));
+    const int nt = static_cast<int>(std::count(fold.begin(), fold.end(), k));
+    if (nt == 0) continue;
+    Eigen::MatrixXd Dt(n - nt, D.cols());
+    Eigen::VectorXd yt(n - nt);
     for (int r = 0, i = 0; r < n; ++r)
-      if (r < lo || r >= hi) Dt.row(i) = D.row(r), yt[i++] = y[r];
+      if (fold[r] != k) Dt.row(i) = D.row(r), yt[i++] = y[r];
     const Eigen::VectorXd c = SolveLeastSquares(Dt, yt);
-    for (int r = lo; r < hi; ++r) {
+    for (int r = 0; r < n; ++r) {
+      if (fold[r] != k) continue;
       const double pr = D.cols() ? D.row(r).dot(c) : 0.0;
       sse += (y[r] - pr) * (y[r] - pr);
     }
   }
   const double tss = (y.array() - y.mean()).square().sum();
   return {std::sqrt(sse / n), tss > 0 ? 1.0 - sse / tss : 0.0};
+}
+
+// Rows over which a residual stays correlated: the first lag at which its autocorrelation is
+// within its noise (2 / sqrt(n)), at least 1.
+int CorrelationRows(const Eigen::VectorXd& e) {
+  const int n = static_cast<int>(e.size());
+  const double ee = e.squaredNorm();
+  if (!(ee > 0)) return 1;
+  const double lim = 2.0 / std::sqrt(std::max(n, 1));
+  int l = 1;
+  for (; l < n; ++l)
+    if (std::abs(e.head(n - l).dot(e.tail(n - l)) / ee) < lim) break;
+  return l;
 }
 
 struct Score {
@@ -408,6 +428,14 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     break;
   }
 
+  // How the held-out folds are cut (Options::heldout_blocks_by_correlation).
+  int block = 0;
+  if (opt.heldout_blocks_by_correlation) {
+    const Eigen::VectorXd rc = Projector(HCat(HCat(B, Pr), Ctrl)).Residual(p.y);
+    const int folds = std::max(2, std::min(opt.folds, n / 2));
+    block = std::clamp(CorrelationRows(rc), 1, std::max(1, n / folds));
+  }
+  out->heldout_block_rows = block;
   std::vector<int> accepted;
   auto accepted_cols = [&](int skip) {
     Eigen::MatrixXd A(n, 0);
@@ -442,7 +470,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     auto by_p = [](const Score& a, const Score& b) { return a.p != b.p ? a.p < b.p : a.drss > b.drss; };
     std::sort(sc.begin(), sc.end(), by_p);
     std::sort(med.begin(), med.end(), by_p);
-    const Heldout before = BlockedCv(Din, p.y, opt.folds);
+    const Heldout before = BlockedCv(Din, p.y, opt.folds, block);
     int chosen = -1;
     Heldout after;
     int checked = 0;
@@ -451,7 +479,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       if (s.p >= thr) break;
       if (s.effect < opt.min_effect * noise || s.effect < opt.min_effect_abs) continue;
       ++checked;
-      after = BlockedCv(with(s.h), p.y, opt.folds);
+      after = BlockedCv(with(s.h), p.y, opt.folds, block);
       if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
         chosen = static_cast<int>(k);
         break;
@@ -488,7 +516,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
         fs.form = o.form;
         fs.family = o.family;
         fs.p_value = s.p;
-        const Heldout ho = s.h == best.h ? after : BlockedCv(with(s.h), p.y, opt.folds);
+        const Heldout ho = s.h == best.h ? after : BlockedCv(with(s.h), p.y, opt.folds, block);
         fs.heldout_rmse = ho.rmse;
         forms.push_back(fs);
         if (s.p < thr && s.effect >= opt.min_effect * noise && ho.rmse < best_rmse) {
@@ -684,8 +712,8 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   }
   for (int k : readmit) add(p.pruned[k], coef[col++]);
   out->refit_model = terms;
-  out->heldout_rmse_model = BlockedCv(B, p.y, opt.folds).rmse;
-  out->heldout_rmse_extended = BlockedCv(D, p.y, opt.folds).rmse;
+  out->heldout_rmse_model = BlockedCv(B, p.y, opt.folds, block).rmse;
+  out->heldout_rmse_extended = BlockedCv(D, p.y, opt.folds, block).rmse;
   return true;
 }
 

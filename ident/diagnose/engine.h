@@ -42,6 +42,13 @@ struct Options {
   double role_r2 = 0.95;     // role test of undeclared channels (see above)
   double role_ratio = 0.25;
   int bins = 5;
+  // How the held-out folds are cut. false: K contiguous ranges of the row order (time-blocked).
+  // true: runs of rows as long as the residual stays correlated (the residual of the model's
+  // family and the input control basis; 1 row for independent rows) dealt to the K folds in
+  // turn. A table of steady averages of a sweep is ordered by its command: contiguous folds
+  // would make every held-out fold an extrapolation in the command (the top steps, where a
+  // supply sags, predicted from steps where it did not), not a prediction of rows not fitted.
+  bool heldout_blocks_by_correlation = false;
   DictionaryOptions dictionary;
 };
 
@@ -118,6 +125,7 @@ struct Diagnosis {
   std::vector<std::string> readmitted;  // pruned terms put back into the extension
   double rmse_fit = 0, r2_fit = 0;
   double heldout_rmse_model = 0, heldout_rmse_extended = 0;  // model re-fit vs model + findings
+  int heldout_block_rows = 0;  // rows per run dealt to the folds (0: contiguous folds)
 };
 
 bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::string* error);
