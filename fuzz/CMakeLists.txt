@@ -28,6 +28,8 @@ add_library(float_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/runtime/io/json_text.cc
   ${CMAKE_SOURCE_DIR}/runtime/io/json_locate.cc
   ${CMAKE_SOURCE_DIR}/sim/plant/plant_file.cc
+  ${CMAKE_SOURCE_DIR}/runtime/airframe/airframe.cc
+  ${CMAKE_SOURCE_DIR}/runtime/io/json_fields.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/model_file.cc
   ${CMAKE_SOURCE_DIR}/runtime/model/polynomial.cc
   ${CMAKE_SOURCE_DIR}/runtime/loop/reference.cc

@@ -54,12 +54,33 @@ void AddFlightSetupOptions(CLI::App* c, FlightSetupArgs* a) {
 bool LoadFlightSetup(const FlightSetupArgs& a, FlightSetup* out, std::string* error) {
   out->model_path = a.model;
   out->params_path = a.params;
-  if (!LoadSimInputs(&out->model_path, &out->params_path, &out->model, &out->params, error)) return false;
   out->plant_path = a.plant;
   if (!a.plant.empty()) {
     sim::PlantFile pf;
     if (!sim::LoadPlantFile(a.plant, &pf, error)) return false;
     out->flight.plant = pf.params;
+  }
+  if (out->flight.plant && out->flight.plant->airframe) {
+    // Another airframe: its rotors carry their maps (no FLOAT model); its vehicle parameters
+    // default to vehicle.json beside the plant file.
+    namespace fs = std::filesystem;
+    if (out->params_path.empty()) {
+      const fs::path beside = fs::path(a.plant).parent_path() / "vehicle.json";
+      std::error_code ec;
+      if (!fs::exists(beside, ec)) {
+        *error = a.plant + " is an airframe plant: give its vehicle parameters (--params FILE; " + beside.string() +
+                 " does not exist)";
+        return false;
+      }
+      out->params_path = beside.string();
+    }
+    if (!out->model_path.empty()) {
+      *error = "--model: " + a.plant + " is an airframe plant, whose rotors carry their own thrust maps";
+      return false;
+    }
+    if (!LoadVehicleParams(out->params_path, &out->params, error)) return false;
+  } else if (!LoadSimInputs(&out->model_path, &out->params_path, &out->model, &out->params, error)) {
+    return false;
   }
   out->scenario.short_run = a.short_run;
   out->scenario.pitch_deg = a.pitch_deg;

@@ -48,7 +48,7 @@ int Run(const RunArgs& a) {
     std::vector<std::string> comments = {
         "float-sim flight log: scenario " + r.scenario + ", controller " + r.controller +
             ", allocator " + r.allocator + ", seed " + std::to_string(a.setup.seed),
-        "model " + su.model_path + ", vehicle " + su.params_path +
+        (su.model_path.empty() ? std::string() : "model " + su.model_path + ", ") + "vehicle " + su.params_path +
             (su.plant_path.empty() ? std::string() : ", plant " + su.plant_path),
         "units: m, m/s, rad/s, N, N*m, throttle fraction, deg; " +
             std::string(fo.log_state == sim::LogState::kEstimate
@@ -71,7 +71,8 @@ void AddRun(CLI::App& app, int* status) {
       "Scenarios: 8-shape, pitch-transition, table-overflight, payload-100g, payload-200g,\n"
       "long-hover, tether, drawer (the paper's), vertical-steps (altitude steps of +-0.3 m in\n"
       "1 s: fast thrust changes), ground-steps (the same steps from a 0.3 m hover: ground effect\n"
-      "against height; both for diagnose-flight). The JSON holds status and the paper's metrics (mm, deg, s)\n"
+      "against height; both for diagnose-flight); hover, circle (any airframe: a plant file with an\n"
+      "\"airframe\", e.g. --plant data/crazyflie/plant.json, docs/airframes.md). The JSON holds status and the paper's metrics (mm, deg, s)\n"
       "next to the paper's own numbers; the log is one CSV row per 10 ms control step.");
   c->add_option("scenario", a->scenario, "scenario name")->required();
   c->add_option("--controller,-c", a->controller, "lca | l1-lca | nlca | proposed")

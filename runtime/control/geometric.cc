@@ -80,8 +80,25 @@ ControlStatus GeometricController::Step(const ControlState& x, const ControlRefe
   const double n = a_d.norm();
   if (n > g.max_accel) a_d *= g.max_accel / n;
   const Vec3 gravity(0, 0, -p_.gravity);
-  const Vec3 T_d = p_.mass_kg * x.R.transpose() * (a_d - gravity);
-  att_err_ = AttitudeError(r.R, x.R);
+  Vec3 T_d;
+  if (g.underactuated) {
+    // The thrust axis along the desired force, the heading of the reference's x axis, the
+    // thrust the desired force's component along the current body z.
+    const Vec3 f = p_.mass_kg * (a_d - gravity);
+    const Vec3 b3 = f.norm() > 1e-9 ? Vec3(f.normalized()) : Vec3(x.R.col(2));
+    Vec3 b2 = b3.cross(r.R.col(0));
+    if (b2.norm() < 1e-6) b2 = b3.cross(x.R.col(0));
+    b2.normalize();
+    Mat3 R_d;
+    R_d.col(0) = b2.cross(b3);
+    R_d.col(1) = b2;
+    R_d.col(2) = b3;
+    T_d = Vec3(0, 0, f.dot(x.R.col(2)));
+    att_err_ = AttitudeError(R_d, x.R);
+  } else {
+    T_d = p_.mass_kg * x.R.transpose() * (a_d - gravity);
+    att_err_ = AttitudeError(r.R, x.R);
+  }
   const Vec3 w_des = -g.kr.cwiseProduct(att_err_);
   const Vec3 tau_d = pid_.Step(w_des - x.w, sat);
   w_d->head<3>() = T_d;

@@ -5,6 +5,9 @@
 //   R_e   = 1/2 (R_r^T R - R^T R_r)^vee             attitude error on SO(3)
 //   w_d   = K_R R_e,  w_e = w_d - w                  (sign: see AttitudeError)
 //   tau_d = K_P w_e + K_I int(w_e) + K_D d(w_e)/dt   rate PID with anti-windup
+// Underactuated form (gains.underactuated: a multirotor whose rotors all push along body z):
+//   f = m (a_d - g),  R_d = [b2 x b3, b2, b3] with b3 = f/|f|, b2 = b3 x (R_r e1)/|...|
+//   T_d = [0, 0, f . R e3],  R_e against R_d (the reference's attitude gives the heading only).
 // Configure() may allocate; Step() never allocates, never throws and returns a status.
 //
 // Sign convention. With R_e as written, R = R_r exp(e^) gives R_e = +e (body rotated by e

@@ -212,17 +212,21 @@ bool ParseVehicleParams(const std::string& text, const std::string& source, Vehi
                           "control_rate_hz", "geometric", "l1", "failsafe", "px4_outputs"});
   if (r.ok() && doc.contains("format") && doc["format"] != "float-vehicle")
     r.Fail("format must be \"float-vehicle\"");
-  r.Number(doc, "mass_kg", "vehicle", 0.05, 100.0, &p.mass_kg);
+  r.Number(doc, "mass_kg", "vehicle", 0.005, 100.0, &p.mass_kg);
   Vec3 inertia = p.inertia.diagonal();
-  r.Vector<3>(doc, "inertia_kgm2", "vehicle", 1e-5, 100.0, &inertia);
+  r.Vector<3>(doc, "inertia_kgm2", "vehicle", 1e-7, 100.0, &inertia);
   p.inertia = inertia.asDiagonal();
   r.Number(doc, "gravity", "vehicle", 0.0, 20.0, &p.gravity);
   r.Number(doc, "control_rate_hz", "vehicle", 10.0, 2000.0, &p.control_rate_hz);
   if (r.ok() && doc.contains("geometric")) {
     const json& g = doc["geometric"];
     r.Keys(g, "geometric", {"kp", "kv", "kr", "rate_p", "rate_i", "rate_d", "rate_i_limit",
-                            "rate_d_cutoff_hz", "max_accel", "comment"});
+                            "rate_d_cutoff_hz", "max_accel", "underactuated", "comment"});
     auto& k = p.gains;
+    if (r.ok() && g.contains("underactuated")) {
+      if (!g["underactuated"].is_boolean()) r.Fail("geometric.underactuated must be true or false");
+      else k.underactuated = g["underactuated"].get<bool>();
+    }
     r.Vector<3>(g, "kp", "geometric", 0.0, 100.0, &k.kp);
     r.Vector<3>(g, "kv", "geometric", 0.0, 100.0, &k.kv);
     r.Vector<3>(g, "kr", "geometric", 0.0, 100.0, &k.kr);

@@ -32,6 +32,9 @@ struct GeometricGains {
   Vec3 rate_i_limit = Vec3(0.3, 0.3, 0.2);  // |integral term| bound, N*m
   double rate_d_cutoff_hz = 30.0;           // low-pass on the derivative term
   double max_accel = 6.0;                    // |desired acceleration| bound, m/s^2
+  // A multirotor whose rotors all push along body z (a quadrotor): the desired force sets the
+  // attitude (geometric.h). False: the FLOAT, fully actuated, flying the reference's attitude.
+  bool underactuated = false;
 };
 
 // Which wrench drives the L1 predictor (see flight_controller.h).

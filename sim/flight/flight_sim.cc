@@ -5,6 +5,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "runtime/airframe/multirotor_allocator.h"
 #include "sim/flight/stand_in_allocator.h"
 
 namespace flt::sim {
@@ -55,8 +56,9 @@ bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const Mode
                      const std::optional<PlantParams>& plant_file,
                      const std::function<void(PlantParams*)>& override_fn, FlightStart* out,
                      std::string* error) {
+  const bool af = plant_file && plant_file->airframe;
   WrenchModel wm;
-  if (!wm.Configure(model, error)) return false;
+  if (!af && !wm.Configure(model, error)) return false;
   PlantParams pp;
   if (plant_file) {
     pp = *plant_file;
@@ -65,8 +67,10 @@ bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const Mode
     pp.body.inertia = params.inertia;
     pp.gravity = params.gravity;
   }
-  pp.aero.z_upper_m = model.z_upper_m;
-  pp.aero.z_lower_m = model.z_lower_m;
+  if (!af) {
+    pp.aero.z_upper_m = model.z_upper_m;
+    pp.aero.z_lower_m = model.z_lower_m;
+  }
   if (sc.plant) sc.plant(&pp);
   if (override_fn) override_fn(&pp);
   out->plant = std::make_unique<TruthPlant>(pp);
@@ -77,6 +81,23 @@ bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const Mode
   out->s0 = BodyState{};
   out->s0.p = ref.p;
   out->s0.q = Quat(ref.R);
+  if (af) {
+    // Hover commands through the vehicle's own allocator, at the plant's starting voltage
+    // (known after a first reset).
+    std::unique_ptr<Allocator> alloc = MakeAirframeAllocator(*pp.airframe, params, error);
+    if (!alloc) return false;
+    out->u0.setZero();
+    for (int pass = 0; pass < 2; ++pass) {
+      out->plant->Reset(out->s0, out->u0);
+      const double vb = out->plant->vbat();
+      if (pp.airframe->uses_vbat()) alloc->SetAuxiliary(&vb, 1);
+      AllocationResult r;
+      alloc->Allocate((Vec6() << 0, 0, params.mass_kg * params.gravity, 0, 0, 0).finished(), 0.01, &r);
+      out->u0 = r.u;
+    }
+    out->plant->Reset(out->s0, out->u0);
+    return true;
+  }
   double aux_trim[kMaxVars] = {};
   for (size_t i = 0; i < model.auxiliary.size(); ++i) {
     const VariableInfo& v = model.auxiliary[i];
@@ -87,19 +108,32 @@ bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const Mode
   return true;
 }
 
+std::unique_ptr<Allocator> MakeAirframeAllocator(const Airframe& af, const VehicleParams& params, std::string* error) {
+  MultirotorAllocatorConfig cfg;
+  cfg.hover_thrust_n = params.mass_kg * params.gravity;
+  return MakeMultirotorAllocator(af, cfg, error);
+}
+
 bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehicleParams& params,
                const ModelFile& model, const FlightOptions& opt, FlightResult* out,
                std::string* error) {
   FlightResult res;
   res.scenario = sc.name;
   res.controller = kind.name;
+  const Airframe* af = opt.plant && opt.plant->airframe ? opt.plant->airframe.get() : nullptr;
+  if (af && !params.gains.underactuated) {
+    *error = "the plant is a multirotor (\"airframe\"): the vehicle parameters must say \"geometric\": "
+             "{\"underactuated\": true} (its rotors cannot push sideways)";
+    return false;
+  }
   WrenchModel wm;
-  if (!wm.Configure(model, error)) return false;
+  if (!af && !wm.Configure(model, error)) return false;
   // An extended model's auxiliary channels, fed to the allocator every step as the vehicle
   // measures them (from the plant, without sensor noise).
   enum class AuxSource { kVbat, kHeightUpper, kHeightLower };
   std::vector<AuxSource> aux_src;
-  for (const VariableInfo& v : model.auxiliary) {
+  if (af && af->uses_vbat()) aux_src.push_back(AuxSource::kVbat);
+  for (const VariableInfo& v : af ? std::vector<VariableInfo>{} : model.auxiliary) {
     if (v.name == "vbat") aux_src.push_back(AuxSource::kVbat);
     else if (v.name == "h_upper") aux_src.push_back(AuxSource::kHeightUpper);
     else if (v.name == "h_lower") aux_src.push_back(AuxSource::kHeightLower);
@@ -110,13 +144,18 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
     }
   }
   // Controller and allocator.
-  AllocatorConfig acfg;
-  acfg.limits = DefaultLimits(model);
-  // No wall-clock deadline in simulation: where a solve stops must not depend on the host's
-  // speed, or the same seed would not give the same flight (the iteration budget still holds).
-  if (opt.deterministic_allocator) acfg.deadline_us = std::numeric_limits<double>::infinity();
-  AllocatorFactory factory = opt.allocator ? opt.allocator : DefaultAllocatorFactory("fast");
-  std::unique_ptr<Allocator> alloc = factory(kind.nonlinear, model, acfg, error);
+  std::unique_ptr<Allocator> alloc;
+  if (af) {  // a multirotor's own allocator, whatever the controller's allocation kind
+    alloc = MakeAirframeAllocator(*af, params, error);
+  } else {
+    AllocatorConfig acfg;
+    acfg.limits = DefaultLimits(model);
+    // No wall-clock deadline in simulation: where a solve stops must not depend on the host's
+    // speed, or the same seed would not give the same flight (the iteration budget still holds).
+    if (opt.deterministic_allocator) acfg.deadline_us = std::numeric_limits<double>::infinity();
+    AllocatorFactory factory = opt.allocator ? opt.allocator : DefaultAllocatorFactory("fast");
+    alloc = factory(kind.nonlinear, model, acfg, error);
+  }
   if (!alloc) return false;
   res.allocator = alloc->name();
   FlightController ctrl;
@@ -163,19 +202,32 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
   };
   const int c_wd = add6("wd_"), c_sig = add6("sigma_"), c_wc = add6("wc_"), c_wa = add6("wa_"),
             c_wt = add6("wt_");
+  // The commands and actuator positions: the FLOAT's six inputs, or the airframe's actuators.
+  std::vector<std::string> act_names(kInputNames.begin(), kInputNames.end());
+  if (af) act_names = af->actuators;
+  const int n_act = static_cast<int>(act_names.size());
   int c_u = -1, c_act = -1;
-  for (int k = 0; k < 6; ++k) {
-    const int i = log.Add(std::string("u_") + kInputNames[k]);
+  for (int k = 0; k < n_act; ++k) {
+    const int i = log.Add("u_" + act_names[k]);
     if (k == 0) c_u = i;
   }
-  for (int k = 0; k < 6; ++k) {
-    const int i = log.Add(std::string("act_") + kInputNames[k]);
+  for (int k = 0; k < n_act; ++k) {
+    const int i = log.Add("act_" + act_names[k]);
     if (k == 0) c_act = i;
   }
   const int c_as = log.Add("alloc_status"), c_cs = log.Add("ctrl_status"), c_it = log.Add("alloc_iters");
   const int c_us = opt.log_timing ? log.Add("solve_us") : -1;
-  const int c_vb = log.Add("vbat"), c_hu = log.Add("h_upper"), c_hl = log.Add("h_lower"),
-            c_pl = log.Add("payload_kg");
+  // Rotor heights: h_upper, h_lower (the FLOAT) or h_<rotor> per rotor; an airframe's log
+  // also carries the IMU's specific force (imu_ax .. imu_az, body frame, m/s^2).
+  const int c_vb = log.Add("vbat");
+  const int n_h = af ? static_cast<int>(af->rotors.size()) : 2;
+  int c_h = -1;
+  for (int k = 0; k < n_h; ++k) {
+    const int i = log.Add(af ? "h_" + af->rotors[k].name : (k == 0 ? "h_upper" : "h_lower"));
+    if (k == 0) c_h = i;
+  }
+  const int c_pl = log.Add("payload_kg");
+  const int c_imu = af ? add3("imu_ax", "imu_ay", "imu_az") : -1;
   std::vector<int> c_aux;
   int tether_ch = -1, drawer_ch = -1;
   for (const auto& a : plant.attachments()) {
@@ -267,6 +319,8 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
         log.Set(c_wc + i, co.w_c[i]);
         log.Set(c_wa + i, co.alloc.achieved[i]);
         log.Set(c_wt + i, plant.wrench()[i]);
+      }
+      for (int i = 0; i < n_act; ++i) {
         log.Set(c_u + i, u_cmd[i]);
         log.Set(c_act + i, plant.actuators()[i]);
       }
@@ -275,9 +329,14 @@ bool RunFlight(const Scenario& sc, const ControllerKind& kind, const VehiclePara
       log.Set(c_it, co.alloc.iterations);
       if (c_us >= 0) log.Set(c_us, solve_us);
       log.Set(c_vb, plant.vbat());
-      log.Set(c_hu, est_state ? plant.RotorHeightAt(0, lp, lq) : plant.height_upper());
-      log.Set(c_hl, est_state ? plant.RotorHeightAt(1, lp, lq) : plant.height_lower());
+      for (int i = 0; i < n_h; ++i)
+        log.Set(c_h + i, est_state ? plant.RotorHeightAt(i, lp, lq)
+                         : af      ? plant.rotor_height(i)
+                         : i == 0  ? plant.height_upper()
+                                   : plant.height_lower());
       log.Set(c_pl, plant.payload_mass());
+      if (c_imu >= 0)
+        for (int i = 0; i < 3; ++i) log.Set(c_imu + i, plant.specific_force()[i]);
       for (size_t j = 0; j < c_aux.size(); ++j) log.Set(c_aux[j], aux_vals[j]);
     }
 

@@ -84,6 +84,13 @@ bool MakeFlightStart(const Scenario& sc, const VehicleParams& params, const Mode
                      const std::function<void(PlantParams*)>& override_fn, FlightStart* out,
                      std::string* error);
 
+// The allocator a multirotor plant flies with (runtime/airframe/multirotor_allocator.h), its
+// torque maps linearised at the vehicle parameters' hover thrust.
+std::unique_ptr<Allocator> MakeAirframeAllocator(const Airframe& af, const VehicleParams& params, std::string* error);
+
+// An airframe plant (options.plant->airframe) flies with its own allocator whatever the
+// controller's allocation kind, and needs the vehicle parameters' underactuated geometric
+// control; its log has u_<actuator>, act_<actuator>, h_<rotor> and imu_ax..imu_az columns.
 bool RunFlight(const Scenario& scenario, const ControllerKind& kind, const VehicleParams& params,
                const ModelFile& model, const FlightOptions& options, FlightResult* out,
                std::string* error);

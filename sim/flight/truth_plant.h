@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/airframe/airframe.h"
 #include "runtime/model/model_file.h"
 #include "runtime/model/wrench_model.h"
 #include "sim/aero/float_aero.h"
@@ -80,12 +81,24 @@ struct GroundEffectParams {
   std::array<std::vector<double>, 2> gain;   // per rotor (upper, lower), one per node
   // Thrust gain of rotor i (0 upper, 1 lower) at height h (m) above the surface below it.
   double Gain(int rotor, double h) const;
+  // The same law for a rotor of radius radius_m whose table gains (law kTable) are table.
+  double GainOf(const std::vector<double>& table, double radius_m, double h) const;
 };
 
 struct DragParams {  // body axes, against the airspeed
   Vec3 linear = Vec3::Constant(0.25);      // N per m/s
   Vec3 quadratic = Vec3::Zero();           // N per (m/s)^2
   Vec3 angular = Vec3::Constant(0.003);    // N*m per rad/s
+  // The rotors' in-plane drag (H-force): N per m/s of body airspeed per N of rotor thrust, at
+  // each rotor's hub (airframe plants; 0: none).
+  Vec3 rotor = Vec3::Zero();
+};
+
+// Per rotor of an airframe plant (PlantParams::airframe), in the airframe's order.
+struct RotorTruth {
+  double gain = 1.0;     // multiplies the rotor's thrust (plant file "rotor_gain")
+  double tau_s = 0.035;  // first-order motor lag ("motor_tau_s")
+  std::vector<double> ge_table;  // ground_effect law "table": gain per h_over_r node
 };
 
 // The defaults are the nominal plant, data/plant.json (tests/plant_file_test.cc holds them equal).
@@ -108,6 +121,11 @@ struct PlantParams {
   std::vector<Surface> surfaces;
   PayloadParams payload;
   PayloadMount payload_mount;
+  // Set: the vehicle is this airframe (plant file "airframe"), not the FLOAT: its rotors' maps
+  // replace aero/aero_model, `rotors` replaces rotor_gain and motor_tau_s, and the FLOAT's
+  // surface keys (surface_gain, servo_*) do not apply.
+  std::shared_ptr<const Airframe> airframe;
+  std::vector<RotorTruth> rotors;
 };
 
 // The built-in truth's parameters of a plant: p.aero with the surfaces' lift scaled by
@@ -138,8 +156,25 @@ class PlantAero {
 };
 
 // The actuators over dt towards u_cmd: motors first-order (motor_tau_s), servos first-order
-// (servo_tau_s) and slew-limited (servo_rate_dps). The truth plant and the flight replay both step it.
+// (servo_tau_s) and slew-limited (servo_rate_dps); an airframe's rotors first-order with their
+// own lag (rotors[i].tau_s, u indexed by the airframe's actuators). The truth plant and the
+// flight replay both step it.
 void StepActuators(const PlantParams& p, const Vec6& u_cmd, double dt, Vec6* u_act);
+
+// An airframe plant's rotors (p.airframe set), what the truth plant and the flight replay both
+// evaluate. The thrust gain of rotor i: rotor_gain, times (vbat / v_start)^thrust_exponent for a
+// map without vbat when the battery sags, times the ground effect at its hub height h.
+double AirframeRotorGain(const PlantParams& p, int rotor, double vbat, double v_start, double h);
+// The rotors' wrench about the true centre of mass (p.cg_offset) at actuator positions u and
+// voltage vbat with per-rotor thrust gains: thrust along each axis at its hub, reaction torques
+// by spin. thrust (optional): each rotor's thrust, N.
+void AirframeWrench(const PlantParams& p, const Vec6& u, const double* gain, double vbat, Vec6* w,
+                    double* thrust = nullptr);
+// The rotors' in-plane drag (drag.rotor, the H-force): -k .* v_air_body * T_i at each hub, the
+// force and its torque about the true centre of mass; zero when drag.rotor is zero.
+void RotorDragWrench(const PlantParams& p, const double* thrust, const Vec3& air_body, Vec3* force, Vec3* torque);
+// Hub of rotor i from the true centre of mass, body frame.
+Vec3 AirframeRotorOffset(const PlantParams& p, int rotor);
 
 class TruthPlant {
  public:
@@ -161,7 +196,13 @@ class TruthPlant {
   double vbat() const { return vbat_; }
   double height_upper() const { return h_[0]; }
   double height_lower() const { return h_[1]; }
-  // Height of rotor i (0 upper, 1 lower) above the surface below it, m, for a pose the vehicle
+  // An airframe plant: rotor i's hub height above the surface below it, m; its thrust, N.
+  double rotor_height(int i) const { return h_af_[i]; }
+  double rotor_thrust(int i) const { return thrust_af_[i]; }
+  // The specific force an IMU at the centre of mass measures, body frame, m/s^2 (end of the last
+  // step): the non-gravitational forces over the mass.
+  const Vec3& specific_force() const { return specific_force_; }
+  // Height of rotor i (0 upper, 1 lower; an airframe's rotor i) above the surface below it, m, for a pose the vehicle
   // believes (an estimate): the scene and the rotor's nominal position in the body (the vehicle
   // does not know its centre-of-mass offset). What a vehicle's log derives from its own state.
   double RotorHeightAt(int rotor, const Vec3& p, const Quat& q) const;
@@ -183,7 +224,10 @@ class TruthPlant {
   double vbat_ = 0, v_start_ = 0, ah_used_ = 0;
   std::array<double, 2> h_ = {0, 0};
   std::array<double, 2> gain_ = {1, 1};  // per-rotor thrust gain of the last step
+  std::array<double, kMaxAirframeActuators> h_af_{}, thrust_af_{};
+  Vec3 specific_force_ = Vec3::Zero();
   bool attached_ = false;
+  void StepAirframe(const Vec6& u_cmd, double t, double dt);
 };
 
 }  // namespace flt::sim

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "runtime/io/atomic_file.h"
-#include "runtime/io/json_locate.h"
+#include "runtime/io/json_fields.h"
 #include "runtime/io/json_text.h"
 
 namespace flt::sim {
@@ -13,113 +13,31 @@ namespace {
 
 using nlohmann::json;
 
-class Reader {
- public:
-  Reader(std::string_view text, const std::string& source, std::string* error)
-      : text_(text), source_(source), error_(error) {}
-  bool ok() const { return ok_; }
-
-  void Fail(const std::vector<std::string>& path, const std::string& msg) {
-    if (!ok_) return;
-    ok_ = false;
-    *error_ = JsonPosition(text_, source_, JsonValueOffset(text_, path)) + ": " + Name(path) + ": " + msg;
-  }
-  static std::string Name(const std::vector<std::string>& path) {
-    std::string s;
-    for (const auto& k : path) {
-      if (!k.empty() && std::isdigit(static_cast<unsigned char>(k[0]))) s += "[" + k + "]";
-      else s += (s.empty() ? "" : ".") + k;
-    }
-    return s.empty() ? "top level" : s;
-  }
-  void Keys(const json& obj, const std::vector<std::string>& where, const std::set<std::string>& known) {
-    if (!ok_) return;
-    if (!obj.is_object()) return Fail(where, "must be an object");
-    for (auto it = obj.begin(); it != obj.end(); ++it)
-      if (!known.count(it.key())) {
-        std::string list;
-        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-        std::vector<std::string> p = where;
-        p.push_back(it.key());
-        // Point at the key itself: the value's offset is past it, so back up to the quote.
-        size_t at = JsonValueOffset(text_, p);
-        const size_t q = text_.rfind('"' + it.key() + '"', at);
-        if (q != std::string_view::npos) at = q;
-        ok_ = false;
-        *error_ = JsonPosition(text_, source_, at) + ": unknown key '" + Name(p) + "' (known: " + list + ")";
-        return;
-      }
-  }
-  void Number(const json& obj, const std::vector<std::string>& where, const char* key, double lo, double hi, double* out) {
-    if (!ok_ || !obj.contains(key)) return;
-    std::vector<std::string> p = where;
-    p.push_back(key);
-    Value(obj.at(key), p, lo, hi, out);
-  }
-  template <class Vec>
-  void Array(const json& obj, const std::vector<std::string>& where, const char* key, size_t n, double lo, double hi, Vec* out) {
-    if (!ok_ || !obj.contains(key)) return;
-    std::vector<std::string> p = where;
-    p.push_back(key);
-    const json& v = obj.at(key);
-    if (!v.is_array() || v.size() != n) return Fail(p, "must be an array of " + std::to_string(n) + " numbers");
-    for (size_t i = 0; i < n; ++i) {
-      std::vector<std::string> pi = p;
-      pi.push_back(std::to_string(i));
-      double x = 0;
-      Value(v[i], pi, lo, hi, &x);
-      if (!ok_) return;
-      (*out)[static_cast<int>(i)] = x;
-    }
-  }
-  void List(const json& v, const std::vector<std::string>& p, double lo, double hi, std::vector<double>* out) {
-    if (!ok_) return;
-    if (!v.is_array() || v.empty() || v.size() > 1000) return Fail(p, "must be an array of 1 to 1000 numbers");
-    out->clear();
-    for (size_t i = 0; i < v.size(); ++i) {
-      std::vector<std::string> pi = p;
-      pi.push_back(std::to_string(i));
-      double x = 0;
-      Value(v[i], pi, lo, hi, &x);
-      if (!ok_) return;
-      out->push_back(x);
-    }
-  }
-  void Value(const json& v, const std::vector<std::string>& p, double lo, double hi, double* out) {
-    if (!ok_) return;
-    if (!v.is_number()) return Fail(p, "must be a number");
-    const double x = v.get<double>();
-    if (!std::isfinite(x) || x < lo || x > hi) {
-      char b[160];
-      std::snprintf(b, sizeof b, "%g is outside [%g, %g]", x, lo, hi);
-      return Fail(p, b);
-    }
-    *out = x;
-  }
-  std::string String(const json& obj, const std::vector<std::string>& where, const char* key) {
-    if (!ok_ || !obj.contains(key)) return "";
-    std::vector<std::string> p = where;
-    p.push_back(key);
-    if (!obj.at(key).is_string()) {
-      Fail(p, "must be a string");
-      return "";
-    }
-    return obj.at(key).get<std::string>();
-  }
-
- private:
-  std::string_view text_;
-  std::string source_;
-  std::string* error_;
-  bool ok_ = true;
-};
+using Reader = JsonFieldReader;
 
 bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
   PlantParams& p = out->params;
   r.Keys(doc, {}, {"format", "version", "comment", "provenance", "aero", "mass_kg", "inertia_kgm2", "cg_offset_m",
                    "rotor_gain", "motor_tau_s", "servo_tau_s", "servo_rate_dps", "drag", "ground_effect", "wind_mps",
-                   "battery", "gravity_mps2", "surface_gain", "payload_mount"});
+                   "battery", "gravity_mps2", "surface_gain", "payload_mount", "airframe"});
   if (!r.ok()) return false;
+  if (doc.contains("airframe")) {
+    auto af = std::make_shared<Airframe>();
+    if (!ParseAirframe(doc["airframe"], {"airframe"}, r, af.get())) return false;
+    // Kept in the file's key order where the text gives the same object (duplicate keys aside).
+    const auto ordered = nlohmann::ordered_json::parse(r.text(), nullptr, false);
+    if (ordered.is_object() && ordered.contains("airframe") &&
+        json::parse(ordered["airframe"].dump(), nullptr, false) == doc["airframe"])
+      af->json = ordered["airframe"];
+    p.rotors.assign(af->rotors.size(), RotorTruth{});
+    p.airframe = af;
+    // The FLOAT's own keys have no meaning for another airframe: refused, not ignored.
+    for (const char* k : {"surface_gain", "servo_tau_s", "servo_rate_dps"})
+      if (doc.contains(k)) r.Fail({k}, "applies to the FLOAT only (this plant has an \"airframe\")");
+    if (r.ok() && doc.contains("aero"))
+      r.Fail({"aero"}, "applies to the FLOAT only: an airframe's rotors carry their own maps (airframe.rotors[].thrust)");
+    if (!r.ok()) return false;
+  }
   if (!doc.contains("format") || doc["format"] != kPlantFormat)
     r.Fail({"format"}, std::string("not a plant file (expected \"format\": \"") + kPlantFormat + "\")");
   if (r.ok() && (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"].get<int>() != kPlantVersion))
@@ -139,20 +57,29 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
       r.Fail({"aero", "file"}, "only \"source\": \"model\" takes a file");
     }
   }
-  r.Number(doc, {}, "mass_kg", 0.05, 100.0, &p.body.mass);
+  r.Number(doc, {}, "mass_kg", 0.005, 100.0, &p.body.mass);
   Vec3 inertia = p.body.inertia.diagonal();
   r.Array(doc, {}, "inertia_kgm2", 3, 1e-6, 10.0, &inertia);
   p.body.inertia = inertia.asDiagonal();
   r.Array(doc, {}, "cg_offset_m", 3, -0.5, 0.5, &p.cg_offset);
-  r.Array(doc, {}, "rotor_gain", 2, 0.0, 5.0, &p.aero.rotor_gain);
+  if (p.airframe) {
+    const size_t n = p.rotors.size();
+    std::vector<double> gain(n, 1.0), tau(n, p.motor_tau_s[0]);
+    r.Array(doc, {}, "rotor_gain", n, 0.0, 5.0, &gain);
+    r.Array(doc, {}, "motor_tau_s", n, 1e-4, 2.0, &tau);
+    for (size_t i = 0; i < n; ++i) p.rotors[i].gain = gain[i], p.rotors[i].tau_s = tau[i];
+  } else {
+    r.Array(doc, {}, "rotor_gain", 2, 0.0, 5.0, &p.aero.rotor_gain);
+    r.Array(doc, {}, "motor_tau_s", 2, 1e-4, 2.0, &p.motor_tau_s);
+  }
   r.Array(doc, {}, "surface_gain", 2, 0.0, 5.0, &p.surface_gain);
-  r.Array(doc, {}, "motor_tau_s", 2, 1e-4, 2.0, &p.motor_tau_s);
   r.Array(doc, {}, "servo_tau_s", 4, 1e-4, 2.0, &p.servo_tau_s);
   r.Number(doc, {}, "servo_rate_dps", 1.0, 1e5, &p.servo_rate_dps);
   r.Number(doc, {}, "gravity_mps2", 0.0, 30.0, &p.gravity);
   if (r.ok() && doc.contains("drag")) {
     const json& d = doc["drag"];
-    r.Keys(d, {"drag"}, {"linear", "quadratic", "angular", "comment"});
+    r.Keys(d, {"drag"}, {"linear", "quadratic", "angular", "rotor", "comment"});
+    r.Array(d, {"drag"}, "rotor", 3, 0.0, 10.0, &p.drag.rotor);
     r.Array(d, {"drag"}, "linear", 3, 0.0, 100.0, &p.drag.linear);
     r.Array(d, {"drag"}, "quadratic", 3, 0.0, 100.0, &p.drag.quadratic);
     r.Array(d, {"drag"}, "angular", 3, 0.0, 10.0, &p.drag.angular);
@@ -181,12 +108,14 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
         if (!(ge.h_over_r[i] > ge.h_over_r[i - 1]))
           r.Fail({"ground_effect", "h_over_r", std::to_string(i)}, "must increase");
       const json& gj = g["gain"];
-      const bool per_rotor = gj.is_array() && gj.size() == 2 && gj[0].is_array();
-      for (int k = 0; r.ok() && k < 2; ++k) {
+      const size_t n_rotors = p.airframe ? p.rotors.size() : 2;
+      const bool per_rotor = gj.is_array() && gj.size() == n_rotors && gj[0].is_array();
+      for (size_t k = 0; r.ok() && k < n_rotors; ++k) {
         std::vector<std::string> path = {"ground_effect", "gain"};
         if (per_rotor) path.push_back(std::to_string(k));
-        r.List(per_rotor ? gj[k] : gj, path, 0.0, 10.0, &ge.gain[k]);
-        if (r.ok() && ge.gain[k].size() != ge.h_over_r.size())
+        std::vector<double>& dst = p.airframe ? p.rotors[k].ge_table : ge.gain[k];
+        r.List(per_rotor ? gj[k] : gj, path, 0.0, 10.0, &dst);
+        if (r.ok() && dst.size() != ge.h_over_r.size())
           r.Fail(path, "needs one gain per h_over_r node (" + std::to_string(ge.h_over_r.size()) + ")");
       }
     }
@@ -251,8 +180,16 @@ bool LoadPlantFile(const std::string& path, PlantFile* out, std::string* error) 
   std::string text;
   if (!ReadWholeFile(path, &text, error)) return false;
   if (!ParsePlantFile(text, path, out, error)) return false;
-  if (out->aero_file.empty()) return true;
   namespace fs = std::filesystem;
+  if (out->params.airframe) {
+    auto af = std::make_shared<Airframe>(*out->params.airframe);
+    if (!LoadAirframeMaps(fs::path(path).parent_path().string(), af.get(), error)) {
+      *error = path + ": " + *error;
+      return false;
+    }
+    out->params.airframe = af;
+  }
+  if (out->aero_file.empty()) return true;
   fs::path m(out->aero_file);
   if (m.is_relative()) m = fs::path(path).parent_path() / m;
   auto model = std::make_shared<ModelFile>();
@@ -272,27 +209,49 @@ std::string PlantFileJson(const PlantFile& f) {
   j["version"] = kPlantVersion;
   if (!f.comment.empty()) j["comment"] = f.comment;
   if (!f.provenance.is_null()) j["provenance"] = f.provenance;
-  if (f.aero_file.empty()) j["aero"] = {{"source", "builtin"}};
+  const bool af = p.airframe != nullptr;
+  if (af) j["airframe"] = p.airframe->json;
+  else if (f.aero_file.empty()) j["aero"] = {{"source", "builtin"}};
   else j["aero"] = {{"source", "model"}, {"file", f.aero_file}};
   j["mass_kg"] = p.body.mass;
   const Vec3 in = p.body.inertia.diagonal();
   j["inertia_kgm2"] = Arr(in.data(), 3);
   j["cg_offset_m"] = Arr(p.cg_offset.data(), 3);
-  j["rotor_gain"] = Arr(p.aero.rotor_gain.data(), 2);
-  j["surface_gain"] = Arr(p.surface_gain.data(), 2);
-  j["motor_tau_s"] = Arr(p.motor_tau_s.data(), 2);
-  j["servo_tau_s"] = Arr(p.servo_tau_s.data(), 4);
-  j["servo_rate_dps"] = p.servo_rate_dps;
+  if (af) {
+    std::vector<double> gain, tau;
+    for (const RotorTruth& r : p.rotors) gain.push_back(r.gain), tau.push_back(r.tau_s);
+    j["rotor_gain"] = Arr(gain);
+    j["motor_tau_s"] = Arr(tau);
+  } else {
+    j["rotor_gain"] = Arr(p.aero.rotor_gain.data(), 2);
+    j["surface_gain"] = Arr(p.surface_gain.data(), 2);
+    j["motor_tau_s"] = Arr(p.motor_tau_s.data(), 2);
+    j["servo_tau_s"] = Arr(p.servo_tau_s.data(), 4);
+    j["servo_rate_dps"] = p.servo_rate_dps;
+  }
   j["drag"] = {{"linear", Arr(p.drag.linear.data(), 3)}, {"quadratic", Arr(p.drag.quadratic.data(), 3)},
                {"angular", Arr(p.drag.angular.data(), 3)}};
+  if (!p.drag.rotor.isZero(0.0)) j["drag"]["rotor"] = Arr(p.drag.rotor.data(), 3);
   const GroundEffectParams& ge = p.ground_effect;
   nlohmann::ordered_json g;
   g["law"] = ge.law == GroundEffectLaw::kNone ? "none" : ge.law == GroundEffectLaw::kTable ? "table" : "cheeseman-bennett";
   g["rotor_radius_m"] = ge.rotor_radius_m;
   if (ge.law == GroundEffectLaw::kTable) {
     g["h_over_r"] = Arr(ge.h_over_r);
-    if (ge.gain[0] == ge.gain[1]) g["gain"] = Arr(ge.gain[0]);
-    else g["gain"] = {Arr(ge.gain[0]), Arr(ge.gain[1])};
+    std::vector<std::vector<double>> tables;
+    if (af)
+      for (const RotorTruth& r : p.rotors) tables.push_back(r.ge_table);
+    else
+      tables = {ge.gain[0], ge.gain[1]};
+    bool same = true;
+    for (const auto& t : tables) same = same && t == tables[0];
+    if (same) {
+      g["gain"] = Arr(tables[0]);
+    } else {
+      json per = json::array();
+      for (const auto& t : tables) per.push_back(Arr(t));
+      g["gain"] = per;
+    }
   }
   j["ground_effect"] = g;
   j["wind_mps"] = Arr(p.wind.data(), 3);

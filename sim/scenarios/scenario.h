@@ -49,7 +49,10 @@ struct Scenario {
   std::string note;                         // where and why the simulation differs
 };
 
+// The paper's scenarios (what float-sim table flies).
 std::vector<std::string> ScenarioNames();
+// Scenarios for any airframe: "hover", "circle" (MakeScenario knows both kinds).
+std::vector<std::string> AirframeScenarioNames();
 bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario* out,
                   std::string* error);
 

@@ -455,7 +455,58 @@ void VerticalSteps(const std::string& name, double z0, double settle, const Scen
   s->note = "not one of the paper's experiments: a manoeuvre for diagnose-flight (motor lag, mass, ground effect)";
 }
 
+// Scenarios for any airframe (not the paper's; float-sim table leaves them out).
+void Hover(const ScenarioOptions& opt, Scenario* s) {
+  s->name = "hover";
+  s->summary = "hover at 1 m";
+  s->duration_s = opt.short_run ? 5.0 : 15.0;
+  s->eval_start_s = 1.0;
+  s->reference = [](double, ControlReference* r) {
+    r->p = Vec3(0, 0, 1);
+    r->v.setZero();
+    r->a.setZero();
+    r->R.setIdentity();
+  };
+  s->failure_criterion = "position error > 0.5 m or tilt > 35 deg";
+  s->note = "not one of the paper's experiments: a sanity check for any airframe";
+}
+
+// A horizontal circle of radius 0.5 m at 0.5 m/s and 1 m height, heading fixed, starting at
+// the origin; the angular rate ramps in over 2 s (C2).
+void Circle(const ScenarioOptions& opt, Scenario* s) {
+  s->name = "circle";
+  s->summary = "circle, radius 0.5 m, 0.5 m/s, 1 m up";
+  const double radius = 0.5, speed = 0.5, ramp = 2.0, w = speed / radius;
+  s->duration_s = opt.short_run ? 10.0 : ramp + 2 * (2 * M_PI / w);
+  s->eval_start_s = 1.0;
+  s->reference = [=](double t, ControlReference* r) {
+    double phi, dphi, ddphi;
+    if (t < ramp) {
+      const double x = t / ramp;
+      double ds = 0, dds = 0;
+      const double sm = SmoothStep(x, &ds, &dds);
+      // phi' = w SmoothStep(t / ramp); phi = w ramp * integral of the quintic.
+      phi = w * ramp * (std::pow(x, 6) - 3 * std::pow(x, 5) + 2.5 * std::pow(x, 4));
+      dphi = w * sm;
+      ddphi = w * ds / ramp;
+    } else {
+      phi = w * (0.5 * ramp + (t - ramp));
+      dphi = w;
+      ddphi = 0;
+    }
+    const double c = std::cos(phi), sn = std::sin(phi);
+    r->p = Vec3(radius * sn, radius * (1 - c), 1.0);
+    r->v = Vec3(radius * c * dphi, radius * sn * dphi, 0);
+    r->a = Vec3(radius * (c * ddphi - sn * dphi * dphi), radius * (sn * ddphi + c * dphi * dphi), 0);
+    r->R.setIdentity();
+  };
+  s->failure_criterion = "position error > 0.5 m or tilt > 35 deg";
+  s->note = "not one of the paper's experiments: a sanity check for any airframe";
+}
+
 }  // namespace
+
+std::vector<std::string> AirframeScenarioNames() { return {"hover", "circle"}; }
 
 std::vector<std::string> ScenarioNames() {
   return {"8-shape", "pitch-transition", "table-overflight", "payload-100g",
@@ -475,9 +526,12 @@ bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario*
   else if (name == "drawer") DrawerScenario(opt, &s);
   else if (name == "vertical-steps") VerticalSteps(name, 1.0, 2.0, opt, &s);
   else if (name == "ground-steps") VerticalSteps(name, 0.3, 4.0, opt, &s);
+  else if (name == "hover") Hover(opt, &s);
+  else if (name == "circle") Circle(opt, &s);
   else {
     std::string list;
     for (const auto& n : ScenarioNames()) list += (list.empty() ? "" : ", ") + n;
+    for (const auto& n : AirframeScenarioNames()) list += ", " + n;
     *error = "unknown scenario '" + name + "' (choose " + list + ")";
     return false;
   }
