@@ -2,28 +2,37 @@
 // `float-ident diagnose-flight`: what the simulation (a plant file) gets wrong on a flight log,
 // which physical effect explains it, the plant file extended with it, and the gain.
 //
-// The flight replay (flight_replay.h) gives the residual wrench per axis. Each axis is one
-// problem for the bench diagnosis engine (engine.h, the same engine), whose dictionary holds
-// only flight hypotheses in the forms the physics gives. Each is the sensitivity of the
-// predicted wrench to one plant parameter (so its fitted coefficient is the parameter's change):
-//   rotor_gain[i]      constant thrust gain of rotor i                       (per-rotor gain)
+// The flight replay (flight_replay.h) gives the residual wrench per axis. The pieces, each in
+// its own file:
+//   flight_hypotheses.h  every hypothesis: a plant-file key (or a world change), how it
+//                        perturbs the plant, its sensitivity on the replay (families)
+//   flight_sizing.h      sizes on the replay itself (Gauss-Newton for the nonlinear ones) and
+//                        standard errors from the residual's own autocorrelation
+//   flight_selection.h   a screen (per axis the bench diagnosis engine, engine.h, with the
+//                        hypotheses as its dictionary, and the largest six-axis gains); the
+//                        selection by the replay: singles and small combinations on the
+//                        held-out six-axis replay, with a parsimony penalty
+//   flight_ambiguity.h   a cause acts on all six axes: ruled out by an axis, as good as another
+//                        (ambiguous), the manoeuvre that separates them
+//   flight_unexplained.h the noise floor; what no hypothesis explains, reported as unexplained
+// The hypotheses (each fitted coefficient is the parameter's change):
+//   rotor_gain[i]      constant thrust gain of rotor i, and of both rotors
 //   ground_effect      gain of rotor i changing with h/R: c * exp(-(h/R)/s), s = 0.5, 1, 2, or
 //                      c times the Cheeseman-Bennett increment; written as a table law
 //   drag               linear -c v_j and quadratic -c |v_j| v_j in body airspeed; angular -c w_j
 //   cg_offset_m        torque -c e_j x F of a centre-of-mass offset along body axis j
-//   mass_kg            the measured force scales with the mass (residual -c (a + g), the column
-//                      -F_predicted / m: never the measured acceleration, which shares the
-//                      residual's measurement noise)
-//   motor_tau_s, servo_tau_s   actuator lag (finite-difference sensitivity of the replay), per
-//                      actuator, both motors, both theta servos, both delta servos
+//   mass_kg            the measured force scales with the mass (the column -F_predicted / m:
+//                      never the measured acceleration, which shares the residual's noise)
+//   motor_tau_s, servo_tau_s   actuator lag (secant of the replay), per actuator, both motors,
+//                      both theta servos, both delta servos
+//   events             a mass and a centre-of-mass shift at a time (a payload: no plant key)
 //   time, vbat         conditions without a plant key (a drift; the battery model)
 // Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
 // of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
 // any channel a "# roles:" comment marks as a response) are never causes.
 // Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
 // flight appears in both; rows within the low-pass kernel of a block edge in neither). No
-// finding has an intercept to hide behind: the base is empty. Standard errors: the joint fit's
-// covariance from the residual's own autocorrelation (Newey-West), not white noise.
+// finding has an intercept to hide behind: the base is empty.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -49,6 +58,7 @@ struct FlightDiagnoseOptions {
   // moved onto the commands' time line before the replay (AlignStateTime). Left at 0 on a log
   // whose state is late, the latency shows as a lag of every actuator.
   double state_latency_s = 0;
+  int screen_top = 10;          // candidates: the engine's and this many of the largest six-axis gains
 };
 
 struct FlightFinding {
@@ -61,6 +71,13 @@ struct FlightFinding {
   std::string experiment;       // how to tell it from its alternatives, as a manoeuvre
 };
 
+// A residual above the noise floor that no hypothesis explains (DESIGN.md "unexplained").
+struct FlightUnexplained {
+  std::string axis;
+  double rms = 0, noise_rms = 0;  // held-out residual RMS after the named causes; the noise floor
+  std::string note;               // size against the floor, when in the flight, what it correlates with
+};
+
 struct SigmaCheck {
   double sigma_mean = 0, residual_mean = 0, rms_diff = 0, correlation = 0;
   bool agrees = true;
@@ -70,6 +87,9 @@ struct FlightDiagnosis {
   FlightReplay before, after;     // nominal and extended plant
   std::vector<bool> heldout;      // per interval
   std::vector<FlightFinding> findings;
+  std::vector<FlightUnexplained> unexplained;
+  double noise_rms[6] = {};       // per axis: the noise floor (flight_unexplained.h)
+  double noise_dof_rows = 1;      // rows per effectively independent sample of its sum of squares
   sim::PlantParams extended;
   double heldout_rmse_before[6] = {}, heldout_rmse_after[6] = {};
   double horizon_before_m = 0, horizon_after_m = 0;
