@@ -10,6 +10,7 @@
 
 #include "cli/commands.h"
 #include "cli/float-runtime/dds_link_hook.h"
+#include "runtime/airframe/airframe.h"
 #include "runtime/io/atomic_file.h"
 #include "runtime/loop/runtime_loop.h"
 #include "sim/link/sim_vehicle_link.h"
@@ -65,7 +66,7 @@ int main(int argc, char** argv) {
   using namespace flt;
   cli::SetToolName("float-runtime");
   CLI::App app{kDescription, "float-runtime"};
-  std::string model_path, params_path, reference, log_path, json_path, controller = "proposed",
+  std::string model_path, plant_path, params_path, reference, log_path, json_path, controller = "proposed",
                                                                     backend = "fast", link_kind = "dds";
   int domain = 0;
   std::string px4_version = "auto", cycle = "odometry";
@@ -73,7 +74,13 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   bool short_run = false, realtime = false, paced = false;
   std::vector<std::string> faults;
-  app.add_option("--model,-m", model_path, "wrench model JSON (float-ident fit)")->required()->check(CLI::ExistingFile);
+  app.add_option("--model,-m", model_path, "the FLOAT's wrench model JSON (float-ident fit); not with an airframe --plant")
+      ->check(CLI::ExistingFile);
+  app.add_option("--plant", plant_path,
+                 "plant file whose \"airframe\" describes another multirotor (docs/airframes.md): fly it with its own "
+                 "allocator (quad-X and the like), rotor k on PX4's motor k; the vehicle parameters need "
+                 "\"geometric\": {\"underactuated\": true}. Without an airframe key the FLOAT, as without --plant")
+      ->check(CLI::ExistingFile);
   app.add_option("--params,-p", params_path, "vehicle parameters JSON (data/vehicle.json)")->required()->check(CLI::ExistingFile);
   app.add_option("--reference,-r", reference,
                  "scenario name (its reference trajectory: 8-shape, long-hover, ...) or a trajectory CSV "
@@ -113,14 +120,24 @@ int main(int argc, char** argv) {
   LoopConfig cfg;
   if (!ParseControllerKind(controller, &cfg.kind, &err)) return fail(err);
   cfg.backend = backend;
-  if (!LoadModelFile(model_path, &cfg.model, &err)) return fail("refused: model: " + err, 2);
+  if (!plant_path.empty()) {
+    auto af = std::make_shared<Airframe>();
+    bool has_airframe = false;
+    if (!LoadAirframeOfPlantFile(plant_path, af.get(), &has_airframe, &err)) return fail("refused: plant: " + err, 2);
+    if (has_airframe) cfg.airframe = af;
+  }
+  if (!cfg.airframe && model_path.empty()) return fail("--model is required (the FLOAT's wrench model), unless --plant has an airframe");
+  if (cfg.airframe && !model_path.empty()) return fail("--model is the FLOAT's; an airframe --plant carries its own thrust maps");
+  if (!cfg.airframe && !LoadModelFile(model_path, &cfg.model, &err)) return fail("refused: model: " + err, 2);
   if (!LoadVehicleParams(params_path, &cfg.params, &err)) return fail("refused: vehicle parameters: " + err, 2);
+  if (cfg.airframe) cfg.params.px4_outputs.airframe_motors = cfg.airframe->num_actuators();
   cfg.duration_s = duration;
   ParseCycleTrigger(cycle, &cfg.trigger);
   cfg.log_path = log_path;
   cfg.realtime = realtime;
   cfg.stop_requests = &g_stops;
-  cfg.log_comments = {"model: " + model_path, "params: " + params_path, "reference: " + reference,
+  cfg.log_comments = {cfg.airframe ? "plant: " + plant_path + " (airframe " + cfg.airframe->name + ")" : "model: " + model_path,
+                      "params: " + params_path, "reference: " + reference,
                       "controller: " + controller + ", link: " + link_kind};
   sim::Scenario scenario;
   sim::ScenarioOptions so;
@@ -152,6 +169,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<sim::PacedSimClock> paced_clock;
   VehicleLink* link = nullptr;
   LoopClock* clock = nullptr;
+  if (link_kind == "sim" && cfg.airframe)
+    return fail("--link sim flies the FLOAT; fly another airframe in simulation with float-sim run --plant");
   if (link_kind == "sim") {
     sim::SimLinkOptions lo;
     lo.seed = seed;

@@ -21,6 +21,9 @@ bool FlightLogTruthOnly(const std::string& name);
 // The base columns. solve_us is left out when `timing` is false (the simulator's
 // deterministic log).
 std::vector<std::string> FlightLogBaseColumns(bool timing = true);
+// The same for another airframe (docs/airframes.md): its commands u_<actuator> and act_<actuator>
+// in place of the FLOAT's six (an empty list: the FLOAT's).
+std::vector<std::string> FlightLogBaseColumns(bool timing, const std::vector<std::string>& actuators);
 // Columns only the vehicle's loop writes, after the base columns:
 //   phase (loop state code, runtime/loop/runtime_loop.h LoopPhase), failsafe (the FailsafeKind
 //   code of the active failsafe, empty when none), cycle_us (scheduled wake-up -> commands

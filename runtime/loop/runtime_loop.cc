@@ -6,6 +6,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "runtime/airframe/multirotor_allocator.h"
 #include "runtime/io/flight_log_schema.h"
 
 namespace flt {
@@ -13,7 +14,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDeg = M_PI / 180.0;
-constexpr uint64_t kCommandRepeatUs = 500000;  // offboard / arm requests re-sent every 0.5 s
+constexpr uint64_t kCommandRepeatUs = 500000;  // offboard / arm / disarm requests re-sent every 0.5 s
+constexpr uint64_t kDisarmWaitUs = 5000000;    // after the flight: wait this long for the disarm
 
 // PX4's names for the raw codes the flight-stack failsafes carry (LinkStatus is in PX4 codes).
 const char* Px4DisarmReason(int r) {
@@ -90,6 +92,7 @@ const char* ToString(LoopPhase p) {
     case LoopPhase::kBlindDescent: return "blind-descent";
     case LoopPhase::kDone: return "done";
     case LoopPhase::kRefused: return "refused";
+    case LoopPhase::kDisarming: return "disarming";
   }
   return "?";
 }
@@ -107,16 +110,34 @@ bool RuntimeLoop::Configure(const LoopConfig& config, VehicleLink* link, LoopClo
   link_ = link;
   clock_ = clock;
   const VehicleParams& p = cfg_.params;
-  // Model: valid, and every channel it needs is one the runtime reads.
-  WrenchModel wm;
-  if (!wm.Configure(cfg_.model, error)) {
-    *error = "model refused: " + *error;
-    return false;
-  }
-  if (!cfg_.model.auxiliary.empty()) {
-    *error = "model refused: it needs the auxiliary channel '" + cfg_.model.auxiliary[0].name +
-             "', which the runtime cannot read (the vehicle link carries odometry and status only)";
-    return false;
+  const Airframe* af = cfg_.airframe.get();
+  if (af) {
+    // Another multirotor: every command is a rotor's, its maps must not need what the link
+    // does not carry, and it cannot push sideways.
+    if (!p.gains.underactuated) {
+      *error = "vehicle parameters refused: a multirotor airframe needs \"geometric\": {\"underactuated\": true}";
+      return false;
+    }
+    if (af->uses_vbat()) {
+      *error = "airframe refused: its thrust maps need the battery voltage (vbat), which the vehicle link does not carry";
+      return false;
+    }
+    if (!af->surfaces.empty() || af->num_actuators() > 6 || af->num_actuators() < 1) {
+      *error = "airframe refused: the runtime flies multirotors of 1 to 6 rotor commands without surfaces";
+      return false;
+    }
+  } else {
+    // Model: valid, and every channel it needs is one the runtime reads.
+    WrenchModel wm;
+    if (!wm.Configure(cfg_.model, error)) {
+      *error = "model refused: " + *error;
+      return false;
+    }
+    if (!cfg_.model.auxiliary.empty()) {
+      *error = "model refused: it needs the auxiliary channel '" + cfg_.model.auxiliary[0].name +
+               "', which the runtime cannot read (the vehicle link carries odometry and status only)";
+      return false;
+    }
   }
   if (cfg_.reference.empty()) {
     *error = "no reference to fly";
@@ -130,18 +151,35 @@ bool RuntimeLoop::Configure(const LoopConfig& config, VehicleLink* link, LoopClo
   ref_duration_s_ = cfg_.reference.duration();
   if (cfg_.duration_s > 0) ref_duration_s_ = std::min(ref_duration_s_, cfg_.duration_s);
 
-  // Allocators: the configured one and the linear fallback.
+  // Allocators: the configured one and the linear fallback (an airframe: its own, no fallback).
   AllocatorMaker make = cfg_.make_allocator ? cfg_.make_allocator : AllocatorMaker(MakeAllocator);
   AllocatorConfig acfg;
-  acfg.limits = limits_ = DefaultLimits(cfg_.model);
-  if (!cfg_.allocator_deadline) acfg.deadline_us = std::numeric_limits<double>::infinity();
-  std::unique_ptr<Allocator> primary = make(cfg_.kind.nonlinear ? cfg_.backend : "lca", cfg_.model, acfg, error);
+  std::unique_ptr<Allocator> primary;
+  if (af) {
+    n_act_ = n_motors_ = af->num_actuators();
+    limits_.min.setZero();
+    limits_.max.setZero();
+    limits_.rate.setConstant(std::numeric_limits<double>::infinity());
+    for (const AirframeRotor& r : af->rotors) {
+      limits_.min[r.actuator] = r.thrust.eta_floor;
+      limits_.max[r.actuator] = 1.0;
+    }
+    MultirotorAllocatorConfig mcfg;
+    mcfg.hover_thrust_n = p.mass_kg * p.gravity;
+    primary = MakeMultirotorAllocator(*af, mcfg, error);
+  } else {
+    n_act_ = 6;
+    n_motors_ = 2;
+    acfg.limits = limits_ = DefaultLimits(cfg_.model);
+    if (!cfg_.allocator_deadline) acfg.deadline_us = std::numeric_limits<double>::infinity();
+    primary = make(cfg_.kind.nonlinear ? cfg_.backend : "lca", cfg_.model, acfg, error);
+  }
   if (!primary) {
     *error = "allocator refused: " + *error;
     return false;
   }
   std::unique_ptr<Allocator> fallback;
-  if (cfg_.kind.nonlinear) {
+  if (cfg_.kind.nonlinear && !af) {
     std::string ignored;
     fallback = make("lca", cfg_.model, acfg, &ignored);  // absent linear_baseline: no fallback
   }
@@ -160,7 +198,7 @@ bool RuntimeLoop::Configure(const LoopConfig& config, VehicleLink* link, LoopClo
     if (!fallback_.Configure(fk, p, std::move(fallback), error)) return false;
   }
   // Log.
-  std::vector<std::string> cols = FlightLogBaseColumns(true);
+  std::vector<std::string> cols = FlightLogBaseColumns(true, af ? af->actuators : std::vector<std::string>{});
   n_base_cols_ = static_cast<int>(cols.size());
   for (const std::string& c : FlightLogRuntimeColumns()) cols.push_back(c);
   if (!cfg_.log_path.empty()) {
@@ -394,7 +432,7 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
     phase_start_us_ = now;
     last_command_sent_us_ = 0;
   };
-  if (!Flying(phase_) && stops > 0) {
+  if (!Flying(phase_) && phase_ != LoopPhase::kDisarming && stops > 0) {
     refuse_reason_ = "operator stop before take-off";
     sum_.status = "stopped";
     phase_ = LoopPhase::kDone;
@@ -511,10 +549,28 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
         cmd_.motors_off = false;
       }
     }
-    if (mode_ >= FailsafeAction::kMotorsOff) phase_ = LoopPhase::kDone;
+    if (mode_ >= FailsafeAction::kMotorsOff) {
+      // Disarm, unless the flight stack has taken over (it disarmed, or it flies the vehicle)
+      // or the link is lost: no disarm after a link loss either, since it would not reach the
+      // flight stack, or reach it once its own offboard-loss failsafe flies the vehicle (seen
+      // on PX4: a runtime frozen for 2 s came back to PX4 in Position mode and disarmed it).
+      const bool disarm = mode_ != FailsafeAction::kHandOver &&
+                          !fired_[static_cast<int>(FailsafeKind::kFlightStackDisarmed)] &&
+                          !fired_[static_cast<int>(FailsafeKind::kLinkLoss)];
+      phase_ = disarm ? LoopPhase::kDisarming : LoopPhase::kDone;
+      disarm_start_us_ = now;
+      last_command_sent_us_ = 0;
+    }
+  } else if (phase_ == LoopPhase::kDisarming) {
+    if (have_status_ && !status_.armed && disarm_sent_) {
+      sum_.disarm_confirmed = true;
+      phase_ = LoopPhase::kDone;
+    } else if (now - disarm_start_us_ >= kDisarmWaitUs) {
+      phase_ = LoopPhase::kDone;
+    }
   }
-  const bool log_this = Flying(phase_) || (phase_ == LoopPhase::kDone && flew_);
-  if (phase_ == LoopPhase::kDone || phase_ == LoopPhase::kRefused) {
+  const bool log_this = Flying(phase_) || ((phase_ == LoopPhase::kDone || phase_ == LoopPhase::kDisarming) && flew_);
+  if (phase_ == LoopPhase::kDone || phase_ == LoopPhase::kRefused || phase_ == LoopPhase::kDisarming) {
     // Safe state: motors off, surfaces centred (within limits), then disarm.
     Vec6 u = Vec6::Zero();
     ClampCommand(&u);
@@ -532,12 +588,9 @@ bool RuntimeLoop::Cycle(uint64_t scheduled_us) noexcept {
   cmd_.timestamp_us = t_pub;
   cmd_.sample_us = odom_.timestamp_us;  // the odometry this command was computed from (latency)
   if (streaming && have_status_ && status_.offboard) link_->PublishActuators(cmd_);
-  // No disarm after a link loss either: it would not reach the flight stack, or reach it once
-  // its own offboard-loss failsafe flies the vehicle (seen on PX4: a runtime frozen for 2 s
-  // came back to PX4 in Position mode, failsafe active, and disarmed it).
-  if (phase_ == LoopPhase::kDone && !disarm_sent_ && flew_ && !taken_over &&
-      !fired_[static_cast<int>(FailsafeKind::kLinkLoss)]) {
+  if (phase_ == LoopPhase::kDisarming && (last_command_sent_us_ == 0 || t_pub - last_command_sent_us_ >= kCommandRepeatUs)) {
     link_->SendCommand(LinkCommand::kDisarm, t_pub);
+    last_command_sent_us_ = t_pub;
     disarm_sent_ = true;
   }
 
@@ -586,10 +639,8 @@ void RuntimeLoop::LogRow(uint64_t now, double cycle_us, double jitter_us, double
   put6(co_.w_c, computed_);
   put6(co_.alloc.achieved, computed_);
   put6(Vec6::Zero(), false);  // wt_*: truth only
-  Vec6 u;
-  for (int k = 0; k < 6; ++k) u[k] = cmd_.motors_off && k < 2 ? 0.0 : cmd_.u[k];
-  put6(u, true);
-  put6(Vec6::Zero(), false);  // act_*: truth only
+  for (int k = 0; k < n_act_; ++k) put(cmd_.motors_off && k < n_motors_ ? 0.0 : cmd_.u[k]);
+  for (int k = 0; k < n_act_; ++k) put(kNaN);  // act_*: truth only
   put(computed_ ? static_cast<double>(co_.alloc.status) : kNaN);
   put(computed_ ? static_cast<double>(cs_) : kNaN);
   put(computed_ ? co_.alloc.iterations : kNaN);
@@ -723,6 +774,7 @@ std::string LoopSummaryJson(const LoopSummary& s) {
   j["scheduling"] = s.scheduling;
   j["log_rows"] = s.log_rows;
   j["log_rows_dropped"] = s.log_rows_dropped;
+  j["disarm_confirmed"] = s.disarm_confirmed;
   j["cycle_trigger"] = s.trigger;
   j["watchdog_cycles"] = s.watchdog_cycles;
   j["odometry_samples"] = s.odometry_samples;

@@ -23,7 +23,9 @@
 //   wait-link -> wait-odometry (at >= failsafe.odometry_rate_min_hz over 1 s) -> heartbeat
 //   (offboard_control_mode streamed for failsafe.heartbeat_s) -> request-offboard -> arming
 //   -> fly (t = 0 of the reference) -> [end of the reference or a failsafe] descend /
-//   blind-descent -> done (motors off, disarmed). A start-up step that does not complete
+//   blind-descent -> disarming (motors off, heartbeat kept, disarm repeated every 0.5 s until
+//   the flight stack reports disarmed, at most 5 s: PX4 refuses while its land detector has
+//   not seen the landing) -> done. A start-up step that does not complete
 //   within failsafe.startup_timeout_s refuses to arm, with the reason.
 //
 // Failsafes (vehicle.json "failsafe"; README "Failsafes" has the table): each condition is
@@ -39,6 +41,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/airframe/airframe.h"
 #include "runtime/alloc/allocator.h"
 #include "runtime/control/flight_controller.h"
 #include "runtime/loop/log_writer.h"
@@ -60,6 +63,7 @@ enum class LoopPhase : uint8_t {
   kBlindDescent,
   kDone,
   kRefused,
+  kDisarming,  // after the flight: motors off, disarm repeated until the flight stack confirms
 };
 const char* ToString(LoopPhase p);
 
@@ -74,7 +78,11 @@ struct LoopConfig {
   ControllerKind kind;          // e.g. ParseControllerKind("proposed")
   std::string backend = "fast";  // nonlinear allocator backend
   VehicleParams params;
-  ModelFile model;
+  ModelFile model;             // the FLOAT's wrench model (unused with an airframe)
+  // Another multirotor (the plant file's "airframe", maps loaded): its own allocator
+  // (runtime/airframe, quad-X and the like), its rotors' commands u[0..n-1] (fraction 0..1,
+  // every one a motor), the vehicle parameters' underactuated geometric control. Empty: the FLOAT.
+  std::shared_ptr<const Airframe> airframe;
   TrajectoryReference reference;
   double duration_s = -1;       // > 0: stop the reference after this long
   // Allocator deadline as on the vehicle; off (iteration budget only) for deterministic
@@ -117,6 +125,7 @@ struct LoopSummary {
   double odometry_rate_hz = 0;             // new samples per second in flight
   uint64_t odometry_time_steps = 0;        // source clock steps (> 0.1 s off the arrival times)
   uint64_t watchdog_cycles = 0;            // odometry trigger: cycles run by the watchdog
+  bool disarm_confirmed = false;           // the flight stack reported disarmed after our disarm
   bool have_origin = false, origin_airborne = false;
   Vec3 origin = Vec3::Zero();              // the loop's world origin in the link's frame (m)
 };
@@ -163,6 +172,7 @@ class RuntimeLoop {
   ActuatorLimits limits_;
   Vec6 u_hover_ = Vec6::Zero(), u_blind_ = Vec6::Zero(), u_prev_ = Vec6::Zero();
   uint64_t period_us_ = 10000;
+  int n_act_ = 6, n_motors_ = 2;  // commands in u, of which the first n_motors_ are motors
   double ref_duration_s_ = 0;
 
   LoopPhase phase_ = LoopPhase::kWaitLink;
@@ -187,6 +197,7 @@ class RuntimeLoop {
   double descent_z0_ = 0;
   Mat3 descent_R_ = Mat3::Identity();
   bool disarm_sent_ = false;
+  uint64_t disarm_start_us_ = 0;
   // Outputs and figures.
   LinkActuators cmd_;
   ControlOutput co_;

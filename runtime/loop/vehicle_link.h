@@ -71,6 +71,10 @@ struct Px4OutputMap {
   std::array<double, 4> servo_full_scale_deg{45, 45, 45, 45};  // deflection at +1
   std::array<double, 4> servo_sign{1, 1, 1, 1};                // -1: servo mounted reversed
   double motor_min = 0.0;  // normalised motor output at throttle 0 (armed)
+  // Another multirotor (the plant file's "airframe"; set by float-runtime, not vehicle.json):
+  // u[0..n-1] are its rotors' commands, each to actuator_motors.control[k] (PX4's motor k: the
+  // airframe lists its rotors in PX4's motor order), through motor_min as above; no servos.
+  int airframe_motors = 0;
 };
 
 class VehicleLink {

@@ -56,6 +56,14 @@ void ActuatorsToPx4(const LinkActuators& a, const Px4OutputMap& map, ActuatorMot
   servos->timestamp = a.timestamp_us;
   servos->timestamp_sample = motors->timestamp_sample;
   servos->control.fill(kNaN);
+  if (map.airframe_motors > 0) {  // another multirotor: rotor k -> PX4 motor k, no servos
+    for (int k = 0; k < std::min(map.airframe_motors, 6); ++k) {
+      if (a.motors_off) continue;
+      const double eta = std::isfinite(a.u[k]) ? std::clamp(a.u[k], 0.0, 1.0) : 0.0;
+      motors->control[k] = static_cast<float>(map.motor_min + eta * (1.0 - map.motor_min));
+    }
+    return;
+  }
   for (int k = 0; k < 2; ++k) {
     const int slot = map.motor_index[k];
     if (slot < 0 || slot >= 12 || a.motors_off) continue;
