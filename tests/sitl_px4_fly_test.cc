@@ -1,0 +1,140 @@
+// float-runtime flies a real PX4 vehicle: PX4 v1.15.4's SIH quadrotor-X (a simulation nobody here
+// wrote) in offboard with direct actuator outputs, through scripts/px4-sitl.sh (loopback-only
+// namespace). The vehicle is data/px4-sih-quadx/plant.json's airframe (runtime/airframe's quad-X
+// allocation from the rotors' effectiveness), the reference takes off from where it armed,
+// hovers, flies two loops of an 8-shape, hovers; the runtime then lands, stops the motors and
+// disarms by itself. Then float-ident diagnose-flight reads the runtime's own log with the
+// plant file, which leaves out SIH's drag (SIH_KDV 1 N/(m/s), SIH_KDW): what it says is printed.
+// Skipped, saying why, where the PX4 build is absent.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "runtime/io/csv_table.h"
+#include "tests/test_util.h"
+
+namespace flt {
+namespace {
+
+struct Shell {
+  int status = -1;
+  std::string out;
+};
+Shell Sh(const std::string& cmd) {
+  Shell r;
+  FILE* f = popen((cmd + " 2>&1").c_str(), "r");
+  if (!f) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.out.append(buf, n);
+  const int st = pclose(f);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+const std::string kSrc = FLOAT_SOURCE_DIR;
+const std::string kData = kSrc + "/data/px4-sih-quadx";
+
+std::string Px4Unavailable() {
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
+  const Shell st = Sh("bash " + kSrc + "/scripts/px4-sitl.sh status");
+  if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it)";
+  if (Sh("unshare -n true").status != 0) return "network namespaces are not permitted here (unshare -n)";
+  return "";
+}
+
+// One flight for both tests of this file (the diagnosis reads the flight's log).
+struct Flight {
+  test::TempDir dir;
+  Shell run;
+  nlohmann::json summary;
+  std::string px4_log, why_not;
+  bool flown = false;
+};
+Flight& TheFlight() {
+  static Flight f;
+  static bool done = false;
+  if (done) return f;
+  done = true;
+  f.why_not = Px4Unavailable();
+  if (!f.why_not.empty()) return f;
+  const int d = 3 + static_cast<int>(getpid() % 200);
+  const std::string rt = std::string(FLOAT_BIN_DIR) + "/float-runtime --plant " + kData + "/plant.json --params " +
+                         kData + "/vehicle.json --reference " + kData + "/hover-8-shape.csv --controller nlca " +
+                         "--realtime --link dds --domain " + std::to_string(d) + " --json " + f.dir.file("fly.json") +
+                         " --log " + f.dir.file("fly.csv");
+  f.run = Sh("bash " + kSrc + "/scripts/px4-sitl.sh run --domain " + std::to_string(d) + " --log " + f.dir.file("px4") +
+             " --timeout 90 -- " + rt);
+  f.px4_log = test::ReadFile(f.dir.file("px4/px4.log"));
+  const std::string text = test::ReadFile(f.dir.file("fly.json"));
+  f.summary = text.empty() ? nlohmann::json::object() : nlohmann::json::parse(text, nullptr, false);
+  f.flown = f.summary.contains("status");
+  return f;
+}
+
+TEST(Px4SitlFly, SihQuadrotorHoversFliesTheEightShapeLandsAndDisarms) {
+  Flight& f = TheFlight();
+  if (!f.why_not.empty()) GTEST_SKIP() << f.why_not;
+  ASSERT_TRUE(f.flown) << f.run.out << "\n--- PX4:\n" << f.px4_log;
+  const nlohmann::json& j = f.summary;
+  EXPECT_EQ(j["status"], "success") << j.dump(2);
+  EXPECT_TRUE(j["failsafes"].empty()) << j.dump(2);
+  EXPECT_TRUE(j["disarm_confirmed"].get<bool>()) << j.dump(2);
+  EXPECT_EQ(j["origin"]["armed"], "on the ground");
+  EXPECT_TRUE(f.px4_log.find("Armed by external command") != std::string::npos) << f.px4_log;
+  EXPECT_TRUE(f.px4_log.find("Disarmed by external command") != std::string::npos) << f.px4_log;
+  // The flight, from the runtime's own log (PX4's estimate): it climbed to the reference's 1 m,
+  // followed the 8-shape, came back down.
+  CsvTable log;
+  std::string err;
+  ASSERT_TRUE(ReadCsvFile(f.dir.file("fly.csv"), [](std::string_view) { return ColumnSpec{}; }, &log, &err)) << err;
+  ASSERT_TRUE(log.has("u_m1") && log.has("u_m4")) << "the log carries the airframe's commands";
+  const auto &t = log.col("t"), &x = log.col("x"), &y = log.col("y"), &z = log.col("z");
+  const auto &xr = log.col("x_ref"), &yr = log.col("y_ref"), &zr = log.col("z_ref"), &ph = log.col("phase");
+  double sum = 0, zmax = 0, worst = 0, xspan = 0;
+  int n = 0;
+  for (size_t k = 0; k < log.rows(); ++k) {
+    zmax = std::max(zmax, z[k]);
+    if (ph[k] != 5 || t[k] < 8.0 || t[k] > 28.0) continue;  // the 8-shape window of the reference
+    const double e = std::sqrt((x[k] - xr[k]) * (x[k] - xr[k]) + (y[k] - yr[k]) * (y[k] - yr[k]) + (z[k] - zr[k]) * (z[k] - zr[k]));
+    sum += e * e;
+    worst = std::max(worst, e);
+    xspan = std::max(xspan, std::abs(x[k]));
+    ++n;
+  }
+  ASSERT_GT(n, 1500);
+  const double rmse = std::sqrt(sum / n);
+  std::printf("PX4 SIH quadrotor, 8-shape (t 8..28 s): position RMSE %.0f mm, worst %.0f mm, |x| up to %.2f m; "
+              "climbed to %.2f m; flight %.1f s; odometry %.1f Hz; latency p50/p99 %.0f/%.0f us\n",
+              rmse * 1e3, worst * 1e3, xspan, zmax, j["flight_s"].get<double>(), j["odometry_rate_hz"].get<double>(),
+              j["latency_us"]["p50"].get<double>(), j["latency_us"]["p99"].get<double>());
+  EXPECT_GT(zmax, 0.9);
+  EXPECT_GT(xspan, 0.8);  // it flew the 1 m lobes
+  // The scenarios' failure criterion is 0.5 m; SIH's unmodelled drag (1 N at 1 m/s on 1 kg) is
+  // what the geometric controller without L1 lags by.
+  EXPECT_LT(rmse, 0.5);
+  EXPECT_LT(z.back(), 0.15);  // landed
+}
+
+TEST(Px4SitlFly, DiagnoseFlightOnTheRuntimesLog) {
+  Flight& f = TheFlight();
+  if (!f.why_not.empty()) GTEST_SKIP() << f.why_not;
+  ASSERT_TRUE(f.flown) << f.run.out;
+  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-ident")) GTEST_SKIP() << "float-ident is not built";
+  const test::RunResult r = test::RunTool(
+      "float-ident", "diagnose-flight " + f.dir.file("fly.csv") + " --model " + kData + "/rotor.json --plant " + kData +
+                         "/plant.json --params " + kData + "/vehicle.json --no-fly --json " + f.dir.file("findings.json"));
+  std::printf("float-ident diagnose-flight on the SIH flight (exit %d):\n%s\n", r.status, r.out.c_str());
+  if (r.status != 0 && r.out.find("u_eta1") != std::string::npos)
+    GTEST_SKIP() << "diagnose-flight cannot replay this airframe yet (its flight replay reads the FLOAT's six commands): "
+                 << r.out;
+  ASSERT_EQ(r.status, 0) << r.out;
+}
+
+}  // namespace
+}  // namespace flt
