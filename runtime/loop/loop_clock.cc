@@ -34,6 +34,11 @@ bool TryRealtimeScheduling(int priority, std::string* report) {
     return false;
   }
   *report = "SCHED_FIFO priority " + std::to_string(priority);
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer maps terabytes of shadow memory: locking it all would exhaust the machine.
+  *report += ", memory not locked (AddressSanitizer build)";
+  return true;
+#endif
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
     *report += std::string(", memory not locked (mlockall: ") + std::strerror(errno) + ")";
   else
