@@ -16,14 +16,16 @@ void RoundTrip(const uint8_t* data, size_t size) {
   if (!flt::px4::Decode(data, size, &m)) return;
   uint8_t buf[256];
   size_t n;
-  if constexpr (std::is_same_v<T, flt::px4::VehicleStatus>) n = flt::px4::Encode(m, flt::px4::Px4Version::kV1_16, buf, sizeof buf);
+  // vehicle_status: re-encoded in the release its length says (v1.15 from 4 + 82 bytes on).
+  [[maybe_unused]] const flt::px4::Px4Version v = flt::px4::VehicleStatusVersionOfLength(size);
+  if constexpr (std::is_same_v<T, flt::px4::VehicleStatus>) n = flt::px4::Encode(m, v, buf, sizeof buf);
   else n = flt::px4::Encode(m, buf, sizeof buf);
   if (n == 0) __builtin_trap();
   T back;
   if (!flt::px4::Decode(buf, n, &back)) __builtin_trap();
   uint8_t buf2[256];
   size_t n2;
-  if constexpr (std::is_same_v<T, flt::px4::VehicleStatus>) n2 = flt::px4::Encode(back, flt::px4::Px4Version::kV1_16, buf2, sizeof buf2);
+  if constexpr (std::is_same_v<T, flt::px4::VehicleStatus>) n2 = flt::px4::Encode(back, v, buf2, sizeof buf2);
   else n2 = flt::px4::Encode(back, buf2, sizeof buf2);
   if (n2 != n || std::memcmp(buf, buf2, n) != 0) __builtin_trap();
 }
