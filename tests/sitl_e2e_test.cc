@@ -98,15 +98,20 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   const double dur = 12.0;
   const int domain = Domain(0);
   SimProcess sim;
-  // The test client flies PX4's local frame as it is (float-runtime puts its origin where the
-  // vehicle armed): a local origin at the vehicle's start.
-  sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --duration " +
-            std::to_string(dur) + " --wait 20 --local-origin 0,0,0 --json " + dir.file("sitl.json"));
   sim::ScenarioOptions so;
   so.short_run = true;
   sim::Scenario sc;
   std::string error;
   ASSERT_TRUE(sim::MakeScenario("long-hover", so, &sc, &error));
+  // The test client flies PX4's local frame as it is (float-runtime puts its origin where the
+  // vehicle armed): PX4's local origin at the scenario's world origin, i.e. -ref(0) from the
+  // vehicle's start.
+  ControlReference r0;
+  sc.reference(0.0, &r0);
+  char origin[96];
+  std::snprintf(origin, sizeof origin, "%.6f,%.6f,%.6f", -r0.p.x(), -r0.p.y(), -r0.p.z());
+  sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --duration " + std::to_string(dur) +
+            " --wait 20 --local-origin " + origin + " --runtime-cycle clock --json " + dir.file("sitl.json"));
   ControllerKind kind;
   ASSERT_TRUE(ParseControllerKind("proposed", &kind, &error));
   const test::ClientResult c = test::FlySitlClient(sc, kind, in.params, in.model, domain, dur + 1.0);

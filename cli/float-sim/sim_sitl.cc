@@ -73,8 +73,10 @@ int Sitl(const SitlArgs& a) {
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  std::printf("float-sim sitl: %s on DDS domain %d (PX4 %s topics, loopback), waiting up to %.0f s for a runtime\n",
-              sc.name.c_str(), o.domain, px4::ToString(o.version), o.wait_s);
+  std::printf("float-sim sitl: %s on DDS domain %d (PX4 %s topics, loopback; PX4's local origin at %.2f, %.2f, %.2f m "
+              "from the vehicle's start), waiting up to %.0f s for a runtime\n",
+              sc.name.c_str(), o.domain, px4::ToString(o.version), o.local_origin_m.x(), o.local_origin_m.y(),
+              o.local_origin_m.z(), o.wait_s);
   std::fflush(stdout);
   sim::SitlResult r;
   if (!sim::RunSitl(sc, su.params, su.model, o, &r, &error)) return Fail(cmd, error);
