@@ -1,10 +1,8 @@
 #include "ident/diagnose/flight_adapter.h"
 
 #include <algorithm>
-#include <chrono>
+#include <bit>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -93,7 +91,11 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   const int n = r.n;
   d.heldout.resize(n);
   const double t0 = r.t.front();
-  for (int k = 0; k < n; ++k) d.heldout[k] = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s)) % 2 == 1;
+  // Held out: the 1 s blocks whose index has an odd number of ones in binary (Thue-Morse: half
+  // the blocks, every condition in both halves, and no period, so a manoeuvre repeated every
+  // 2 or 4 s, as in vertical-steps, does not fall into the fitted blocks only).
+  for (int k = 0; k < n; ++k)
+    d.heldout[k] = std::popcount(static_cast<unsigned long>(std::floor((r.t[k] - t0) / opt.block_s))) % 2 == 1;
   FlightRows rows;
   // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
   // nor held out.
@@ -122,10 +124,7 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   rows.held_blocks = static_cast<int>(block_index.size());
   rows.kernel_sigma_rows = kernel_sigma;
   const FlightContext ctx{log, plant, r};
-  auto T0 = std::chrono::steady_clock::now();
-  auto tick = [&](const char* what) { if (std::getenv("FLOAT_DIAG_TIMING")) { auto t1 = std::chrono::steady_clock::now(); std::fprintf(stderr, "%s %.3f\n", what, std::chrono::duration<double>(t1 - T0).count()); T0 = t1; } };
   if (!EstimateNoiseFloor(ctx, used, &rows, error)) return false;
-  tick("noise");
   for (int a = 0; a < 6; ++a) {
     rows.floor[a] = a < 3 ? opt.min_force_n : opt.min_torque_nm;
     // Weights 1 / scale^2: the noise, but never below the smallest effect worth a finding (an
@@ -137,19 +136,16 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   d.noise_dof_rows = rows.dof_rows;
   const std::vector<FlightHypothesis> ps = BuildFlightHypotheses(ctx, error);
   if (ps.empty()) return false;
-  tick("hypotheses");
   std::set<std::string> responses;
   if (!Responses(log, &responses, error)) return false;
   for (const auto& name : responses) d.notes.push_back("channel " + name + " is a response (roles comment): never a cause");
   std::vector<FlightFinding> screened;
   if (!DiagnoseAxes(ctx, ps, rows.train, responses, opt, kernel_sigma, &screened, &d.notes, error)) return false;
-  tick("engine");
   std::vector<int> candidates;
   for (int h : ScreenCandidates(ps, rows, r.residual, screened, opt.screen_top))
     if (!responses.count(ps[h].var)) candidates.push_back(h);
   CauseFit chosen;
   if (!SelectCauses(ctx, ps, rows, candidates, opt, &d, &chosen, error)) return false;
-  tick("select");
   FindUnexplained(ctx, ps, rows, chosen, &d);
   if (!ReplayFlight(log, d.extended, &d.after, error, opt.smooth_hz)) return false;
   HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
@@ -182,7 +178,7 @@ nlohmann::json FlightFindingsJson(const FlightDiagnosis& d) {
     const double tss_b = d.heldout_rmse_before[a], tss_a = d.heldout_rmse_after[a];
     x["heldout"] = {{"rmse_before", tss_b}, {"rmse_after", tss_a}, {"r2_before", 0.0},
                     {"r2_after", tss_b > 0 ? 1.0 - (tss_a * tss_a) / (tss_b * tss_b) : 0.0},
-                    {"what", "replay residual RMS on the held-out 1 s blocks, nominal plant vs extended plant; r2 relative to the nominal residual"}};
+                    {"what", "replay residual RMS on the held-out 1 s blocks (Thue-Morse order), nominal plant vs extended plant; r2 relative to the nominal residual"}};
     x["engine"] = {{"f_stat", f.engine.f_stat}, {"p_value", f.engine.p_value}, {"threshold", f.engine.threshold},
                    {"effect_rms", f.engine.effect_rms}, {"cv_rmse_before", f.engine.rmse_before}, {"cv_rmse_after", f.engine.rmse_after}};
     x["ambiguous"] = f.engine.ambiguous;

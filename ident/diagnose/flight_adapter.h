@@ -30,8 +30,9 @@
 // Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
 // of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
 // any channel a "# roles:" comment marks as a response) are never causes.
-// Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
-// flight appears in both; rows within the low-pass kernel of a block edge in neither). No
+// Rows: the flight in 1 s blocks, half of them held out in the Thue-Morse order (blocks 1, 2, 4,
+// 7, 8, 11, ...: no period, so a manoeuvre repeated every 2 or 4 s appears in both halves; rows
+// within the low-pass kernel of a block edge in neither). No
 // finding has an intercept to hide behind: the base is empty.
 #include <nlohmann/json.hpp>
 #include <string>

@@ -84,9 +84,10 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
                         const double k = 1.0 / (4 * std::max(x, 0.5));
                         return 1.0 / (1.0 - k * k) - 1.0;
                       }});
-    // Ground-effect shapes only when the rotor came within 3 radii of a surface.
+    // Ground-effect shapes only when the rotor came within 6 radii of a surface (where the
+    // widest shape, exp(-(h/R)/2), is still a twentieth of its size).
     int near = 0;
-    for (double x : r.h_over_r[i]) near += x < 3.0;
+    for (double x : r.h_over_r[i]) near += x < 6.0;
     if (near < std::max(20, n / 100)) shapes.clear();
     for (const Shape& sh : shapes) {
       FlightHypothesis q;

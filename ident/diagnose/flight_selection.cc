@@ -141,6 +141,8 @@ namespace {
 
 // Linear singles sized on the replay after the screen: the best this many.
 constexpr size_t kResized = 4;
+// Causes whose weighted sensitivities correlate more than this are not combined.
+constexpr double kCollinear = 0.95;
 // A candidate whose linear fit changes no axis by this fraction of an effect worth a finding is
 // not sized on the replay (a lag far from the plant's can be larger than its secant says).
 constexpr double kNear = 0.3;
@@ -348,10 +350,23 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       CauseFit f;
       if (!SizeOnReplay(ctx, ps, rows, hyp, init, &f, error)) return false;
       if (f.at_bound >= 0) continue;
+      // Two causes the flight cannot tell apart fitted together cancel each other at any size.
+      if (f.collinearity > kCollinear) continue;
       const double e = Evidence(M, f, rows, log_n * (Parameters(ps, f.hyp) - Parameters(ps, M.hyp)));
       if (e > e_best) e_best = e, best_more = std::move(f);
     }
-    if (best_more.hyp.empty() || !WorthAFinding(M, best_more, rows, &axis) || e_best < t_more) {
+    // What the added cause itself does in the combination: the combination without it, at the
+    // combination's sizes (the others' sizes move too when it is added).
+    bool worth = false;
+    if (!best_more.hyp.empty()) {
+      CauseFit without;
+      std::vector<int> h = best_more.hyp;
+      std::vector<double> c = best_more.size;
+      h.pop_back(), c.pop_back();
+      if (!EvaluateCauses(ctx, ps, h, c, &without.e, error)) return false;
+      worth = WorthAFinding(without, best_more, rows, &axis);
+    }
+    if (best_more.hyp.empty() || !worth || e_best < t_more) {
       if (!best_more.hyp.empty())
         d->notes.push_back(Names(ps, best_more.hyp) + " is not named over " + Names(ps, M.hyp) + ": evidence " + FmtG(e_best) +
                            (e_best < t_more ? " < " + FmtG(t_more) : std::string(", less than an effect worth a finding")));

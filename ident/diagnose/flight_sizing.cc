@@ -133,6 +133,16 @@ namespace {
 
 // Standard errors of sizes fitted on the weighted stacked rows A (6 nt x m, axis-major) with the
 // weighted residual b: Newey-West per axis, summed over the axes.
+double Collinearity(const Eigen::MatrixXd& A) {
+  double worst = 0;
+  for (int i = 0; i < A.cols(); ++i)
+    for (int j = i + 1; j < A.cols(); ++j) {
+      const double d = A.col(i).norm() * A.col(j).norm();
+      if (d > 0) worst = std::max(worst, std::abs(A.col(i).dot(A.col(j))) / d);
+    }
+  return worst;
+}
+
 std::vector<double> StackedSe(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int nt, double kernel_sigma_rows) {
   const int m = static_cast<int>(A.cols());
   const Eigen::MatrixXd Binv = (A.transpose() * A).completeOrthogonalDecomposition().pseudoInverse();
@@ -173,6 +183,7 @@ void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = out->e(rows.train[i], a) / rows.scale[a];
   out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+  out->collinearity = Collinearity(A);
 }
 
 bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
@@ -239,6 +250,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = sw[a] * e(rows.train[i], a);
   out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+  out->collinearity = Collinearity(A);
   return true;
 }
 

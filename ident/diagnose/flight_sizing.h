@@ -45,6 +45,7 @@ struct CauseFit {
   std::vector<double> q_block;      // per held-out block
   double held_rms[6] = {};          // per axis, held-out
   int at_bound = -1;                // a cause whose size sits at its physical bound (index into hyp), or -1
+  double collinearity = 0;          // the largest |correlation| of two causes' weighted sensitivities
 };
 
 // The residual (n x 6) with the changes `size` of the hypotheses `hyp` applied: a replay with the
