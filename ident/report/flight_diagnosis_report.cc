@@ -31,7 +31,7 @@ Series Line(const std::string& title, const std::vector<double>& x, const std::v
 
 bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::FlownAgain* again,
                            const std::string& log_path, const GnuplotOptions& opt, std::string* html, std::string* error) {
-  HtmlPage page("Flight diagnosis: " + log_path, std::to_string(d.before.n) + " control intervals; held-out: alternate 1 s blocks");
+  HtmlPage page("Flight diagnosis: " + log_path, std::to_string(d.before.n) + " control intervals; held-out: half the 1 s blocks (Thue-Morse order)");
   page.Section("Findings", "findings");
   if (d.findings.empty()) page.Paragraph("No finding: the flight shows nothing the plant lacks.");
   std::vector<std::vector<std::string>> rows;
@@ -44,6 +44,13 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
                     f.engine.ambiguous ? "ambiguous with " + alts + ": " + f.experiment : "no"});
   }
   if (!rows.empty()) page.Table({"axis", "cause", "law", "size", "plant keys", "ambiguous"}, rows, {});
+  if (!d.unexplained.empty()) {
+    page.Section("Unexplained", "unexplained");
+    page.Paragraph("A residual above the noise floor that no hypothesis explains with a held-out gain worth a finding: not forced onto a named cause.");
+    rows.clear();
+    for (const auto& u : d.unexplained) rows.push_back({u.axis, Num(u.rms), Num(u.noise_rms), u.note});
+    page.Table({"axis", "held-out residual RMS", "noise floor", "what it is"}, rows, {1, 2});
+  }
   page.Section("Held-out gain", "gain");
   rows.clear();
   for (int a = 0; a < 6; ++a)
