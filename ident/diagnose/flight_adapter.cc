@@ -94,8 +94,11 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   // Held out: the 1 s blocks whose index has an odd number of ones in binary (Thue-Morse: half
   // the blocks, every condition in both halves, and no period, so a manoeuvre repeated every
   // 2 or 4 s, as in vertical-steps, does not fall into the fitted blocks only).
+  // A short flight (a crash, a short manoeuvre) in shorter blocks, at least eight of them, but
+  // never below 0.5 s (the low-pass kernel's edges take 0.1 s of each).
+  const double block_s = std::clamp((r.t.back() - t0) / 8, std::min(0.5, opt.block_s), opt.block_s);
   for (int k = 0; k < n; ++k)
-    d.heldout[k] = std::popcount(static_cast<unsigned long>(std::floor((r.t[k] - t0) / opt.block_s))) % 2 == 1;
+    d.heldout[k] = std::popcount(static_cast<unsigned long>(std::floor((r.t[k] - t0) / block_s))) % 2 == 1;
   FlightRows rows;
   // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
   // nor held out.
@@ -116,7 +119,7 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
       rows.train.push_back(k);
       continue;
     }
-    const long b = static_cast<long>(std::floor((r.t[k] - t0) / opt.block_s));
+    const long b = static_cast<long>(std::floor((r.t[k] - t0) / block_s));
     if (!block_index.count(b)) block_index[b] = static_cast<int>(block_index.size());
     rows.held.push_back(k);
     rows.held_block.push_back(block_index[b]);

@@ -47,7 +47,7 @@ struct FlightDiagnoseOptions {
   Options engine;               // engine.alpha bounds false findings over the whole flight
   double min_force_n = 0.05;    // smallest effect (RMS) worth a finding on a force axis
   double min_torque_nm = 0.004; // on a torque axis
-  double block_s = 1.0;         // held-out blocks
+  double block_s = 1.0;         // held-out blocks (a flight shorter than 8 of them: at least 8, of at least 0.5 s)
   double warmup_s = 0.3;        // first intervals left out: the replay's actuators start from the first command
   int horizon_rows = 20;        // short-horizon prediction (0.2 s at 100 Hz)
   // The bandwidth of the wrench comparison (flight_replay.h): measured and predicted wrench

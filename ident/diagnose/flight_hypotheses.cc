@@ -36,6 +36,15 @@ const char* kAct[6] = {"eta1", "eta2", "theta1", "theta2", "delta1", "delta2"};
 
 Eigen::MatrixXd Zero(const FlightContext& c) { return Eigen::MatrixXd::Zero(c.replay.n, 6); }
 
+// A log column over the replay's intervals (zeros where the log has no such column).
+Eigen::VectorXd LogColumn(const FlightContext& c, const std::string& name) {
+  const int ci = c.log.find(name);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(c.replay.n);
+  if (ci >= 0)
+    for (int k = 0; k < c.replay.n; ++k) x[k] = c.log.cols[ci][k];
+  return x;
+}
+
 // GE table nodes (h/R) an extension writes.
 const std::vector<double> kNodes = {0.5, 0.6, 0.75, 0.9, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 12.0};
 
@@ -66,9 +75,7 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
     g.var = std::string("u_") + kAct[i];
     g.var_unit = "1";
     g.S = dG;
-    const int ci = ctx.log.find(g.var);
-    g.x = Eigen::VectorXd(n);
-    for (int k = 0; k < n; ++k) g.x[k] = ctx.log.cols[ci][k];
+    g.x = LogColumn(ctx, g.var);
     g.apply = [i](sim::PlantParams* q, double c) { q->aero.rotor_gain[i] += c; };
     g.nominal = ctx.plant.aero.rotor_gain[i];
     ps->push_back(g);
@@ -123,9 +130,7 @@ bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
   g.var = "u_eta_mean";
   g.var_unit = "1";
   g.S = r.rotor_dgain.leftCols(6) + r.rotor_dgain.rightCols(6);
-  const int c1 = ctx.log.find("u_eta1"), c2 = ctx.log.find("u_eta2");
-  g.x = Eigen::VectorXd(n);
-  for (int k = 0; k < n; ++k) g.x[k] = 0.5 * (ctx.log.cols[c1][k] + ctx.log.cols[c2][k]);
+  g.x = 0.5 * (LogColumn(ctx, "u_eta1") + LogColumn(ctx, "u_eta2"));
   g.apply = [](sim::PlantParams* q, double c) { q->aero.rotor_gain[0] += c, q->aero.rotor_gain[1] += c; };
   g.nominal = std::max(ctx.plant.aero.rotor_gain[0], ctx.plant.aero.rotor_gain[1]);
   ps->push_back(g);
@@ -418,7 +423,7 @@ bool ActuatorKeyFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* 
       h.var = std::string("u_") + kAct[2 + i];
       h.var_unit = "deg";
       h.nominal = p.surface_gain[i];
-      h.x = ColOf(ctx.log.col(h.var)).head(ctx.replay.n);
+      h.x = LogColumn(ctx, h.var);
       h.apply = [i](sim::PlantParams* q, double c) { q->surface_gain[i] = std::max(0.0, q->surface_gain[i] + c); };
       if (!ReplaySecant(ctx, h.apply, 0.1, &h.S, error)) return false;
       h.smoothed = true;

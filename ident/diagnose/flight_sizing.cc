@@ -199,6 +199,33 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   double sw[6];
   for (int a = 0; a < 6; ++a) sw[a] = 1.0 / rows.scale[a];
   Eigen::MatrixXd e, A(6 * nt, m);
+  // One nonlinear cause: where on a coarse grid of its value (an eighth to 16 times the plant's,
+  // within its bounds) the replay fits the fitted rows best, before Gauss-Newton: far from the
+  // plant's value its secant says little (a lag of 0.4 s against the secant from 20 to 40 ms).
+  if (m == 1 && ps[hyp[0]].nonlinear) {
+    const FlightHypothesis& P = ps[hyp[0]];
+    auto cost = [&](double c0, double* q) {
+      Eigen::MatrixXd ec;
+      if (!EvaluateCauses(ctx, ps, hyp, {c0}, &ec, error)) return false;
+      *q = 0;
+      for (int a = 0; a < 6; ++a)
+        for (int k : rows.train) *q += sw[a] * sw[a] * ec(k, a) * ec(k, a);
+      return true;
+    };
+    double best = 0;
+    if (!cost(c[0], &best)) return false;
+    std::vector<double> grid;
+    if (std::isfinite(P.nominal) && P.nominal != 0)
+      for (double f : {0.125, 0.25, 0.5, 2.0, 4.0, 8.0, 16.0}) grid.push_back(P.nominal * (f - 1));
+    else
+      for (double f : {-1.0, 0.5, 2.0, 4.0}) grid.push_back(c[0] * f);
+    for (double g : grid) {
+      const double cg = std::clamp(g, P.lo, P.hi);
+      double q = 0;
+      if (!cost(cg, &q)) return false;
+      if (q < best) best = q, c[0] = cg;
+    }
+  }
   Eigen::VectorXd b(6 * nt);
   std::vector<bool> pushed(m, false);  // the last step wanted to leave the bounds
   const int iterations = any_nonlinear ? 6 : 1;
