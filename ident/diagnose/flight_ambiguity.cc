@@ -36,14 +36,14 @@ std::string EffectGroup(const std::string& id) {
   return id.rfind("ground_effect:", 0) == 0 ? id.substr(0, id.rfind(':')) : id;
 }
 
-std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& residual, const FlightRows& rows) {
+std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& S, const Eigen::MatrixXd& residual, const FlightRows& rows) {
   const int nt = static_cast<int>(rows.train.size());
   if (nt == 0) return "";
   double sy[6] = {}, ss[6] = {}, yy[6] = {};
   for (int k : rows.train)
     for (int a = 0; a < 6; ++a) {
-      sy[a] += P.S(k, a) * residual(k, a);
-      ss[a] += P.S(k, a) * P.S(k, a);
+      sy[a] += S(k, a) * residual(k, a);
+      ss[a] += S(k, a) * S(k, a);
       yy[a] += residual(k, a) * residual(k, a);
     }
   int best = -1;

@@ -27,7 +27,8 @@ std::string EffectGroup(const std::string& id);
 // fit on the fitted rows, weights 1 / scale^2), a hypothesis that then predicts on another axis
 // an error worth a finding that the residual there does not have is not the cause: the note
 // (returned; empty when it stands) names the axis that rules it out.
-std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& residual, const FlightRows& rows);
+// S: the sensitivity to judge it by (P.S, or the secant over a large change for a nonlinear one).
+std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& S, const Eigen::MatrixXd& residual, const FlightRows& rows);
 
 // Whether `alt` (the chosen fit with an alternative in place of a cause) explains the flight as
 // well as `chosen`: the held-out log-likelihood within log_ratio (delta_loglik: chosen minus

@@ -310,6 +310,8 @@ bool LagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std:
     const bool motor = acts[0] < 2;
     FlightHypothesis l;
     if (!ReplaySecant(ctx, apply, d, &l.S, error)) return false;
+    // ... and from tau to tau + 0.2 s: a lag ten times the plant's has another shape.
+    if (!ReplaySecant(ctx, apply, 0.2, &l.S_large, error)) return false;
     l.id = lg.id;
     l.cause = lg.what + (acts.size() > 1 ? " respond" : " responds") + " with another lag than the plant's";
     l.law = motor ? std::string("T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (") +

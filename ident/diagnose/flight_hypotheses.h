@@ -30,6 +30,7 @@ struct FlightHypothesis {
   double nominal = 0;              // the parameter's value in the plant (NaN: no single value)
   double step = 0;                 // finite-difference step of a nonlinear size (its unit): step + 0.1 |c|
   Eigen::MatrixXd S;               // n x 6 sensitivity
+  Eigen::MatrixXd S_large;         // a nonlinear one's secant over a large change (empty: none), for the screen
   Eigen::VectorXd x;               // the named variable per interval
   std::function<void(sim::PlantParams*, double)> apply;  // the plant with the change c
   bool nonlinear = false;          // S is a secant: the size is refined on the replay

@@ -143,6 +143,8 @@ namespace {
 constexpr size_t kResized = 4;
 // Causes whose weighted sensitivities correlate more than this are not combined.
 constexpr double kCollinear = 0.95;
+// A size within this many standard errors of no change is no cause.
+constexpr double kSignificant = 3.0;
 // A candidate whose linear fit changes no axis by this fraction of an effect worth a finding is
 // not sized on the replay (a lag far from the plant's can be larger than its secant says).
 constexpr double kNear = 0.3;
@@ -194,14 +196,27 @@ double Evidence(const CauseFit& from, const CauseFit& to, const FlightRows& rows
 }
 
 // The weighted six-axis linear size of P on the fitted rows against the residual y, and its gain.
-double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
+double LinearSizeOf(const Eigen::MatrixXd& S, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
   double num = 0, den = 0;
   for (int a = 0; a < 6; ++a) {
     const double w = 1.0 / (rows.scale[a] * rows.scale[a]);
-    for (int k : rows.train) num += w * P.S(k, a) * y(k, a), den += w * P.S(k, a) * P.S(k, a);
+    for (int k : rows.train) num += w * S(k, a) * y(k, a), den += w * S(k, a) * S(k, a);
   }
   *gain = den > 0 ? num * num / den : 0.0;
   return den > 0 ? num / den : 0.0;
+}
+
+// The same with the better of a hypothesis's secants (*S: the one used).
+double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain,
+                  const Eigen::MatrixXd** S = nullptr) {
+  double c = LinearSizeOf(P.S, y, rows, gain), g2 = 0;
+  if (S) *S = &P.S;
+  if (P.S_large.size() == 0) return c;
+  const double c2 = LinearSizeOf(P.S_large, y, rows, &g2);
+  if (g2 <= *gain) return c;
+  *gain = g2;
+  if (S) *S = &P.S_large;
+  return c2;
 }
 
 std::string Names(const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp) {
@@ -263,6 +278,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
                          P.bound + "): not this cause");
       return false;
     }
+    if (std::abs(f.size[0]) < kSignificant * f.se[0]) return false;  // no change, within its standard error
     for (int a = 0; a < 6; ++a)
       if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
         d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
@@ -277,19 +293,20 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   std::vector<CauseFit> single;
   for (int h : candidates) {
     const FlightHypothesis& P = ps[h];
-    const std::string axis_note = RuledOutByAxis(P, null.e, rows);
+    double g = 0;
+    const Eigen::MatrixXd* S = nullptr;
+    const double c0 = LinearSize(P, null.e, rows, &g, &S);
+    if (!(g > 0)) continue;
+    const std::string axis_note = RuledOutByAxis(P, *S, null.e, rows);
     if (!axis_note.empty()) {
       d->notes.push_back(axis_note);
       continue;
     }
-    double g = 0;
-    const double c0 = LinearSize(P, null.e, rows, &g);
-    if (!(g > 0)) continue;
     // Linearly it would not come near an effect worth a finding on any axis: not sized.
     bool near = false;
     for (int a = 0; a < 6 && !near; ++a) {
       double s2 = 0;
-      for (int k : rows.train) s2 += P.S(k, a) * P.S(k, a);
+      for (int k : rows.train) s2 += (*S)(k, a) * (*S)(k, a);
       near = std::abs(c0) * std::sqrt(s2 / rows.train.size()) >= kNear * rows.floor[a];
     }
     if (!near) continue;
@@ -352,6 +369,9 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       if (f.at_bound >= 0) continue;
       // Two causes the flight cannot tell apart fitted together cancel each other at any size.
       if (f.collinearity > kCollinear) continue;
+      bool zero = false;
+      for (size_t j = 0; j < f.size.size(); ++j) zero |= std::abs(f.size[j]) < kSignificant * f.se[j];
+      if (zero) continue;
       const double e = Evidence(M, f, rows, log_n * (Parameters(ps, f.hyp) - Parameters(ps, M.hyp)));
       if (e > e_best) e_best = e, best_more = std::move(f);
     }
