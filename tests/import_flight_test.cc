@@ -74,6 +74,11 @@ TEST(ImportFlight, NanobenchFramesAndUnits) {
   bad.replace(bad.rfind("3.7"), 3, "x.y");
   EXPECT_FALSE(ImportFlight("nanobench", bad, "nb.csv", {}, &r, &err));
   EXPECT_NE(err.find("nb.csv:4:"), std::string::npos) << err;  // line 4, with the column
+  // Time that goes backwards (a row out of order): its line.
+  std::string back = text;
+  back.replace(back.find("1772422003.51"), 13, "1772422002.51");
+  EXPECT_FALSE(ImportFlight("nanobench", back, "nb.csv", {}, &r, &err));
+  EXPECT_NE(err.find("nb.csv:3: row 2: time goes backwards"), std::string::npos) << err;
   std::string over = text;
   over.replace(over.find("65535"), 5, "70000");
   EXPECT_FALSE(ImportFlight("nanobench", over, "nb.csv", {}, &r, &err));
@@ -134,6 +139,12 @@ TEST(ImportFlight, CrazyflieUsdVersionsEventsAndCrc) {
   EXPECT_NE(err.find("log:offset " + std::to_string(header_and_one) + ": record of unknown event type id 9"),
             std::string::npos)
       << err;
+  // One gyro axis only (found by the fuzzer): it travels, the summary does not read the others.
+  test::UsdWriter one(2, {{1, "e", {{"gyro.x", 'f'}, {"motor.m1", 'H'}, {"acc.z", 'f'}}}});
+  for (int i = 0; i < 5; ++i) one.Record(1, 1000 * i, {10, 30000, 1});
+  ASSERT_TRUE(ImportFlight("cfusd", one.Finish(), "log", {}, &r, &err)) << err;
+  EXPECT_TRUE(r.log.has("imu_wx"));
+  EXPECT_FALSE(r.log.has("imu_wy"));
   EXPECT_FALSE(ImportFlight("cfusd", std::string("\xBD\x02\x00\x01\x00\x00\x00\x00\x00", 9), "log", {}, &r, &err));
   EXPECT_NE(err.find("log:offset 0: magic byte 0xBD"), std::string::npos) << err;
 }
@@ -279,6 +290,26 @@ TEST(ImportFlight, UlogRefusesWhatItCannotReadSafely) {
   ASSERT_NE(f.find("sensor_combined"), nullptr);
   EXPECT_GE(f.find("sensor_combined")->field("extra.z"), 0);
   EXPECT_EQ(f.find("sensor_combined")->values[f.find("sensor_combined")->field("extra.y")][0], 8);
+  // Vectors with a missing part (found by the fuzzer): imported without the partial vector.
+  test::UlogWriter part;
+  part.Format("actuator_motors:uint64_t timestamp;float[2] control;");
+  part.Format("vehicle_odometry:uint64_t timestamp;float[3] position;float[4] q;float[3] velocity;float[1] angular_velocity;");
+  part.Subscribe(0, "actuator_motors");
+  part.Subscribe(1, "vehicle_odometry");
+  for (int i = 0; i < 3; ++i) {
+    std::string m;
+    test::PutLe(&m, 1000 * i, 8);
+    m += PacketF({0.5f, 0.5f});
+    part.Data(0, m);
+    std::string o;
+    test::PutLe(&o, 1000 * i, 8);
+    o += PacketF({0, 0, -1, 1, 0, 0, 0, 0, 0, 0, 0.3f});
+    part.Data(1, o);
+  }
+  FlightImport pr;
+  ASSERT_TRUE(ImportFlight("ulog", part.bytes(), "a.ulg", {}, &pr, &err)) << err;
+  EXPECT_TRUE(pr.log.has("z"));
+  EXPECT_FALSE(pr.log.has("wx"));
   // No commands: nothing to make rows of.
   test::UlogWriter none;
   FlightImport r;

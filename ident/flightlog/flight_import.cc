@@ -92,8 +92,8 @@ FlightSummary Summarise(const CsvTable& log) {
   if (u.empty()) return s;
   const bool has_v = log.has("vx") && log.has("vy") && log.has("vz");
   const bool has_f = log.has("imu_ax") && log.has("imu_ay") && log.has("imu_az");
-  const bool has_w = log.has("imu_wx") || log.has("wx");
-  const std::string w = log.has("imu_wx") ? "imu_w" : "w";
+  const std::string w = log.has("imu_wx") && log.has("imu_wy") && log.has("imu_wz") ? "imu_w" : "w";
+  const bool has_w = log.has(w + "x") && log.has(w + "y") && log.has(w + "z");
   std::vector<std::string> rotors;
   for (const auto& nm : log.names)
     if (nm.rfind("u_", 0) == 0) rotors.push_back(nm);
@@ -257,14 +257,14 @@ bool ImportFlight(const std::string& format, std::string_view bytes, const std::
   {  // t from the first row; rows in time order
     auto& t = log.cols[log.find("t")];
     const double t0 = t.front();
-    for (size_t i = 0; i < t.size(); ++i) {
+    for (size_t i = 0; i < t.size(); ++i)
       if (!std::isfinite(t[i]) || (i > 0 && t[i] < t[i - 1])) {
-        *error = source + ": row " + std::to_string(i + 1) + ": time " + (std::isfinite(t[i]) ? "goes backwards" : "is not a number") +
-                 (log.line_of_row.size() > i && log.line_of_row[i] > 0 ? " (line " + std::to_string(log.line_of_row[i]) + ")" : "");
+        const bool line = log.line_of_row.size() > i && log.line_of_row[i] > 0;
+        *error = source + (line ? ":" + std::to_string(log.line_of_row[i]) : "") + ": row " + std::to_string(i + 1) + ": time " +
+                 (std::isfinite(t[i]) ? "goes backwards" : "is not a number");
         return false;
       }
-      t[i] -= t0;
-    }
+    for (double& x : t) x -= t0;
     out->comments.push_back("t: s from the first row (the source's time " + Fmt("%.6f", t0) + " s)");
   }
   // Columns the contract has and the source does not.

@@ -154,7 +154,8 @@ bool ImportUlog(std::string_view bytes, const std::string& source, const FlightI
       used.push_back("vehicle_local_position + vehicle_attitude");
     }
   }
-  bool rates = state == kOdometry && odo->field("angular_velocity[0]") >= 0;
+  bool rates = state == kOdometry && odo->field("angular_velocity[0]") >= 0 && odo->field("angular_velocity[1]") >= 0 &&
+               odo->field("angular_velocity[2]") >= 0;
   if (!rates && state != kNone) {
     if (const UlogTopic* av = f.find("vehicle_angular_velocity")) {
       Stream s;
