@@ -230,9 +230,10 @@ std::string BenchToFlightTable(const BenchToFlight& r) {
   for (const auto& f : r.flights) {
     std::string name = f.log.substr(f.log.find_last_of('/') == std::string::npos ? 0 : f.log.find_last_of('/') + 1);
     if (name.size() > 32) name = name.substr(0, 32);
-    std::snprintf(b, sizeof b, "%-32s %7zu %9.4f %9.4f %7.4f +- %.4f %7zu %8.4f %8.3f %5.2f-%.2f\n", name.c_str(), f.air_rows,
-                  f.needed_n, f.predicted_n, f.ratio, f.ratio_se, f.hover_rows, f.hover_command, f.hover_vbat, f.vbat_min,
-                  f.vbat_max);
+    char vr[32] = "n/a";
+    if (std::isfinite(f.vbat_min)) std::snprintf(vr, sizeof vr, "%.2f-%.2f", f.vbat_min, f.vbat_max);
+    std::snprintf(b, sizeof b, "%-32s %7zu %9.4f %9.4f %7.4f +- %.4f %7zu %8.4f %8.3f %11s\n", name.c_str(), f.air_rows,
+                  f.needed_n, f.predicted_n, f.ratio, f.ratio_se, f.hover_rows, f.hover_command, f.hover_vbat, vr);
     s += b;
   }
   std::snprintf(b, sizeof b, "all flights: ratio %.4f +- %.4f (spread between flights %.4f)\n", r.ratio, r.ratio_se, r.spread);
