@@ -12,12 +12,6 @@ namespace flt::flightlog {
 
 namespace {
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 // Slope of y on x through the origin (intercept when with_intercept) and its Newey-West se.
 void Slope(const std::vector<double>& x, const std::vector<double>& y, bool with_intercept, double* slope, double* se,
            int* lag, double* rms) {

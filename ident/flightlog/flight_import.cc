@@ -10,12 +10,6 @@ namespace flt::flightlog {
 
 namespace {
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 std::string Fmt(const char* f, double v) {
   char b[64];
   std::snprintf(b, sizeof b, f, v);
@@ -23,6 +17,12 @@ std::string Fmt(const char* f, double v) {
 }
 
 }  // namespace
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
 
 const std::vector<std::string>& FlightFormats() {
   static const std::vector<std::string> f = {"nanobench", "cfusd", "ulog", "generic"};

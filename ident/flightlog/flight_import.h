@@ -100,6 +100,9 @@ bool ImportUlog(std::string_view bytes, const std::string& source, const FlightI
 bool ImportGenericFlight(std::string_view text, const std::string& source, const FlightImportOptions& opt,
                          FlightImport* out, std::string* error);
 
+// The median (the upper one of an even count); NaN for none.
+double Median(std::vector<double> v);
+
 // The contract's column names in their order (u_* and extensions not included).
 const std::vector<std::string>& ContractColumns();
 
