@@ -74,6 +74,7 @@ TEST(ImportFlight, NanobenchFramesAndUnits) {
   bad.replace(bad.rfind("3.7"), 3, "x.y");
   EXPECT_FALSE(ImportFlight("nanobench", bad, "nb.csv", {}, &r, &err));
   EXPECT_NE(err.find("nb.csv:4:"), std::string::npos) << err;  // line 4, with the column
+  EXPECT_NE(err.find("'pwr_pm_vbat'"), std::string::npos) << err;
   // Time that goes backwards (a row out of order): its line.
   std::string back = text;
   back.replace(back.find("1772422003.51"), 13, "1772422002.51");
@@ -82,7 +83,10 @@ TEST(ImportFlight, NanobenchFramesAndUnits) {
   std::string over = text;
   over.replace(over.find("65535"), 5, "70000");
   EXPECT_FALSE(ImportFlight("nanobench", over, "nb.csv", {}, &r, &err));
-  EXPECT_NE(err.find("nb.csv:2: motor_motor_m2 = 70000 is outside 0..65535"), std::string::npos) << err;
+  EXPECT_NE(err.find("nb.csv:2:"), std::string::npos) << err;
+  EXPECT_NE(err.find("value 70000 in column 'motor_motor_m2' is outside its physical range [0, 65535] PWM counts"),
+            std::string::npos)
+      << err;
 }
 
 test::UsdWriter CrazyflieUsd(uint16_t version) {

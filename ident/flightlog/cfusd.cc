@@ -211,6 +211,7 @@ bool ImportCfUsd(std::string_view bytes, const std::string& source, const Flight
     for (const auto& v : types[id].vars) streams[id].channels.push_back(v.name);
   }
   size_t records = 0;
+  const double t_start = ProgressSeconds();
   std::vector<double> row;
   while (p < end) {
     const size_t start = p;
@@ -247,7 +248,7 @@ bool ImportCfUsd(std::string_view bytes, const std::string& source, const Flight
     s.add_row(t, row);
     ++records;
     if (opt.progress && (records & 0xffff) == 0 && opt.progress->due())
-      opt.progress->Show(ReadProgressLine(records, p, n, 0));
+      opt.progress->Show(ReadProgressLine(records, p, n, ProgressSeconds() - t_start));
   }
   if (opt.progress) opt.progress->Finish();
   // The base stream: the event that logs the motors (else the one with the most records).

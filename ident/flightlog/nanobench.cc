@@ -8,19 +8,32 @@ namespace flt::flightlog {
 
 bool ImportNanobench(std::string_view text, const std::string& source, const FlightImportOptions& opt,
                      FlightImport* out, std::string* error) {
-  CsvTable in;
-  // Every column numeric or empty; the reader names file:line:column of a bad cell.
-  if (!ParseCsv(text, source, [](std::string_view) {
-        ColumnSpec s;
-        s.kind = ColumnSpec::kOptional;
-        return s;
-      }, &in, error))
+  if (!(opt.pwm_full > 0)) {
+    *error = "--pwm-full must be positive";
     return false;
+  }
   static const char* kNeed[] = {"t",        "px",       "py",       "pz",       "qx",        "qy",
                                 "qz",       "qw",       "vx",       "vy",       "vz",        "wx_vicon",
                                 "wy_vicon", "wz_vicon", "imu_acc_x", "imu_acc_y", "imu_acc_z", "imu_gyro_x",
                                 "imu_gyro_y", "imu_gyro_z", "motor_motor_m1", "motor_motor_m2", "motor_motor_m3",
                                 "motor_motor_m4", "pwr_pm_vbat"};
+  // The columns the contract needs: a finite number in every row, motor commands within the
+  // PWM's range; the reader names file:line:column of any cell that is not. Others: optional.
+  const std::string pwm_unit = "PWM counts (check --pwm-full)";
+  CsvTable in;
+  const auto spec = [&](std::string_view name) {
+    ColumnSpec s;
+    s.kind = ColumnSpec::kAuxiliary;
+    for (const char* c : kNeed)
+      if (name == c) s.kind = ColumnSpec::kRequired;
+    if (name.rfind("motor_motor_m", 0) == 0) {
+      s.min = 0;
+      s.max = opt.pwm_full;
+      s.unit = pwm_unit;
+    }
+    return s;
+  };
+  if (!ParseCsv(text, source, spec, &in, error)) return false;
   for (const char* c : kNeed)
     if (!in.has(c)) {
       *error = source + ":1: no column '" + c + "' (a NanoBench flight has t, px..pz, qx..qw, vx..vz, wx_vicon.., "
@@ -28,19 +41,6 @@ bool ImportNanobench(std::string_view text, const std::string& source, const Fli
       return false;
     }
   const size_t n = in.rows();
-  // A cell left empty would be a NaN in the contract: name where.
-  for (const char* c : kNeed) {
-    const auto& v = in.col(c);
-    for (size_t r = 0; r < n; ++r)
-      if (!std::isfinite(v[r])) {
-        *error = source + ":" + std::to_string(in.line_of_row[r]) + ": column '" + c + "' is empty";
-        return false;
-      }
-  }
-  if (!(opt.pwm_full > 0)) {
-    *error = "--pwm-full must be positive";
-    return false;
-  }
   CsvTable& o = out->log;
   std::vector<double> t(n), x(n), y(n), z(n), vx(n), vy(n), vz(n), qw(n), qx(n), qy(n), qz(n), wx(n), wy(n), wz(n);
   std::vector<double> ax(n), ay(n), az(n), gx(n), gy(n), gz(n), vbat(n);
@@ -64,15 +64,6 @@ bool ImportNanobench(std::string_view text, const std::string& source, const Fli
     for (int m = 0; m < 4; ++m) u[m][r] = c(("motor_motor_m" + std::to_string(m + 1)).c_str()) / opt.pwm_full;
     vbat[r] = c("pwr_pm_vbat");
   }
-  for (size_t r = 0; r < n; ++r)
-    for (int m = 0; m < 4; ++m)
-      if (u[m][r] < 0 || u[m][r] > 1 + 1e-9) {
-        char b[160];
-        std::snprintf(b, sizeof b, ": motor_motor_m%d = %.6g is outside 0..%g (check --pwm-full)", m + 1,
-                      u[m][r] * opt.pwm_full, opt.pwm_full);
-        *error = source + ":" + std::to_string(in.line_of_row[r]) + b;
-        return false;
-      }
   o.add_column("t", t);
   o.add_column("x", x), o.add_column("y", y), o.add_column("z", z);
   o.add_column("vx", vx), o.add_column("vy", vy), o.add_column("vz", vz);

@@ -141,7 +141,7 @@ class Reader {
       if (!Message(type, p, body, size)) return false;
       p = body + size;
       if (progress_ && ++messages_ % 65536 == 0 && progress_->due())
-        progress_->Show(ReadProgressLine(messages_, p, n_, 0));
+        progress_->Show(ReadProgressLine(messages_, p, n_, ProgressSeconds() - t_start_));
     }
     if (progress_) progress_->Finish();
     return true;
@@ -321,6 +321,7 @@ class Reader {
   std::map<std::string, Format> formats_;
   std::map<uint16_t, Sub> subs_;
   uint64_t messages_ = 0;
+  double t_start_ = ProgressSeconds();
 };
 
 }  // namespace
