@@ -56,6 +56,9 @@ static void AddImportFlightCommand(CLI::App& app, int* status) {
   cmd->add_option("--pwm-full", a->opt.pwm_full, "nanobench, cfusd: the PWM count that is command 1")->capture_default_str();
   cmd->add_option("--pwm-min", a->opt.pwm_min_us, "ulog actuator_outputs, generic us: pulse of command 0")->capture_default_str();
   cmd->add_option("--pwm-max", a->opt.pwm_max_us, "ulog actuator_outputs, generic us: pulse of command 1")->capture_default_str();
+  cmd->add_flag("!--no-align", a->opt.align_onboard,
+                "nanobench: keep the onboard columns where the host stamped them (default: moved onto the\n"
+                "state's clock by the lag that aligns the IMU with the Vicon state, when the state leads)");
   cmd->add_option("--state-latency-s", a->latency, "how late the state is behind the commands, s (default: as the format or the data say)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->callback([a, status]() {

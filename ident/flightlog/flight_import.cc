@@ -296,7 +296,7 @@ bool ImportFlight(const std::string& format, std::string_view bytes, const std::
     double lat = 0, r = 0;
     std::string why;
     const bool found = EstimateStateLatency(log, &lat, &r, &why);
-    if (found && lat < 0 && out->onboard_late) {
+    if (found && lat < 0 && out->onboard_late && opt.align_onboard) {
       // The onboard columns arrived late on the clock of the state (a host logging motion
       // capture and radio telemetry): move them onto the state's clock.
       const double shift = -lat;

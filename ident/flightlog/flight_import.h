@@ -39,6 +39,7 @@ struct FlightImportOptions {
   double pwm_full = 65535;         // nanobench, cfusd: the PWM count that is command 1
   double pwm_min_us = 1000, pwm_max_us = 2000;  // ulog actuator_outputs (us) -> 0..1
   double state_latency_s = std::numeric_limits<double>::quiet_NaN();  // given; NaN: known or estimated
+  bool align_onboard = true;       // nanobench: move late onboard columns onto the state's clock
   Progress* progress = nullptr;    // long parses report here
 };
 
