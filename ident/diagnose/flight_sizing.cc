@@ -63,24 +63,7 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
 }
 
 Eigen::MatrixXd HacMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
-  const int n = static_cast<int>(X.rows());
-  const double ee = e.squaredNorm();
-  int L = static_cast<int>(std::ceil(8 * kernel_sigma_rows));
-  if (ee > 0) {
-    const double lim = 2.0 / std::sqrt(std::max(n, 1));
-    int l = 1;
-    for (; l < n / 4; ++l)
-      if (std::abs(e.head(n - l).dot(e.tail(n - l)) / ee) < lim) break;
-    L = std::max(L, l);
-  }
-  L = std::clamp(L, 0, std::max(n / 4, 0));
-  const Eigen::MatrixXd Xe = X.array().colwise() * e.array();
-  Eigen::MatrixXd S = Xe.transpose() * Xe;
-  for (int l = 1; l <= L; ++l) {
-    const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
-    S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
-  }
-  return S;
+  return NeweyWestMeat(X, e, static_cast<int>(std::ceil(8 * kernel_sigma_rows)));
 }
 
 Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {

@@ -95,8 +95,8 @@ Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorX
   return c.cwiseQuotient(scale);
 }
 
-Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag, int* lag_out) {
-  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+Eigen::MatrixXd NeweyWestMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag, int* lag_out) {
+  const int n = static_cast<int>(X.rows());
   const double ee = e.squaredNorm();
   int L = std::max(min_lag, 0);
   if (ee > 0) {
@@ -114,6 +114,12 @@ Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::Vecto
     const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
     S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
   }
+  return S;
+}
+
+Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag, int* lag_out) {
+  const int n = static_cast<int>(X.rows()), p = static_cast<int>(X.cols());
+  const Eigen::MatrixXd S = NeweyWestMeat(X, e, min_lag, lag_out);
   const Eigen::MatrixXd B = (X.transpose() * X).completeOrthogonalDecomposition().pseudoInverse();
   return B * S * B * (static_cast<double>(n) / std::max(n - p, 1));
 }

@@ -36,5 +36,7 @@ Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorX
 // is within its noise (2/sqrt(n)), at least min_lag, at most n/4. *lag_out: the L used.
 Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag = 0,
                                     int* lag_out = nullptr);
+// Its middle factor (the "meat"): the score's autocovariances with Bartlett weights, same lag rule.
+Eigen::MatrixXd NeweyWestMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, int min_lag = 0, int* lag_out = nullptr);
 
 }  // namespace flt::diagnose
