@@ -17,5 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   o.maps = {"a+b=Fz", "rpm=eta1"};
   o.rpm_full = 1e4;
   flt::ImportStandExport(text, "fuzz.csv", o, &r, &err);
+  o.maps = {"weight[g]/4 - a*1e-3=Fz", "pwm/65535=eta1"};  // scaled terms, an exponent's sign
+  flt::ImportStandExport(text, "fuzz.csv", o, &r, &err);
   return 0;
 }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "ident/flightlog/bench_to_flight.h"
@@ -97,6 +98,32 @@ TEST(BenchToFlight, RecoversAKnownGainAndSaysWhereTheBatteryActs) {
     EXPECT_NE(r.battery_reading.find(duty ? "is the motors' duty" : "scales its output with the battery"), std::string::npos)
         << r.battery_reading;
   }
+}
+
+TEST(BenchToFlight, TheCommandLineWritesItsJson) {
+  test::TempDir d;
+  const std::string model = R"({"format": "float-wrench-model", "version": 1,
+    "inputs": [{"name": "eta1", "unit": "1", "min": 0, "max": 1}],
+    "components": {"Fz": {"unit": "N", "r2": 1, "rmse": 0, "n": 10, "terms": [{"monomial": "eta1^2", "coef": 0.12}]}}})";
+  test::WriteFile(d.file("m.json"), model);
+  test::WriteFile(d.file("f.csv"), FormatCsv(Flight(0.03, 0.8, true, 3)));
+  auto r = test::RunTool("float-ident", "bench-to-flight --model " + d.file("m.json") + " --mass-kg 0.03 " + d.file("f.csv") +
+                                            " --json " + d.file("b.json"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("all flights: ratio"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(test::ReadFile(d.file("b.json")));
+  EXPECT_GT(j["ratio"]["value"].get<double>(), 0.5);
+  EXPECT_GT(j["ratio"]["se"].get<double>(), 0);
+  EXPECT_EQ(j["flights"].size(), 1u);
+  EXPECT_NE(j["battery"]["reading"].get<std::string>().find("duty"), std::string::npos);
+  // A model without one rotor's Fz: a message, no file.
+  test::WriteFile(d.file("bad.json"), R"({"format": "float-wrench-model", "version": 1, "inputs": [{"name": "eta1", "unit": "1"}],
+    "components": {"Tz": {"unit": "N*m", "r2": 1, "rmse": 0, "n": 10, "terms": [{"monomial": "eta1", "coef": 0.01}]}}})");
+  r = test::RunTool("float-ident", "bench-to-flight --model " + d.file("bad.json") + " --mass-kg 0.03 " + d.file("f.csv") +
+                                       " --json " + d.file("c.json"));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("no Fz component"), std::string::npos) << r.out;
+  EXPECT_FALSE(test::FileExists(d.file("c.json")));
 }
 
 TEST(BenchToFlight, NeweyWestSpansTheResidualsAutocorrelation) {
