@@ -45,7 +45,8 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("log", a->log, "flight log (CSV, float-sim run --log columns)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--model", a->model, "the wrench model the vehicle flies with (the scenario is flown again with it)")->required();
+  cmd->add_option("--model", a->model, "the wrench model the vehicle flies with (the scenario is flown again with it);\n"
+                                       "not for an airframe plant (its rotors name their maps)");
   cmd->add_option("--plant", a->plant, "plant file the simulation uses (default: data/plant.json)");
   cmd->add_option("--params", a->params, "vehicle parameters for flying again (default: data/vehicle.json)");
   cmd->add_option("--json", a->json_out, "write the findings here (DESIGN.md contract)");
@@ -56,8 +57,12 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
   cmd->add_option("--seed", a->seed, "seed to fly again with (default: from the log's comment)");
   cmd->add_flag("--no-fly", a->no_fly, "do not fly the scenario again");
   cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the flight")->capture_default_str();
-  cmd->add_option("--min-force", a->opt.min_force_n, "smallest effect worth a finding on a force axis, N RMS")->capture_default_str();
-  cmd->add_option("--min-torque", a->opt.min_torque_nm, "smallest effect worth a finding on a torque axis, N*m RMS")->capture_default_str();
+  auto* force_opt = cmd->add_option("--min-force", a->opt.min_force_n,
+                                    "smallest effect worth a finding on a force axis, N RMS (an airframe plant: scaled\n"
+                                    "by its mass over the FLOAT's)")->capture_default_str();
+  auto* torque_opt = cmd->add_option("--min-torque", a->opt.min_torque_nm,
+                                     "smallest effect worth a finding on a torque axis, N*m RMS (an airframe plant:\n"
+                                     "scaled by its mass times rotor arm over the FLOAT's)")->capture_default_str();
   cmd->add_option("--smooth-hz", a->opt.smooth_hz,
                   "bandwidth of the wrench comparison, Hz: measured and predicted wrench through the same\n"
                   "zero-phase Gaussian low-pass (-3 dB here), against the noise of differentiated estimator\n"
@@ -67,7 +72,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
                   "how late the logged state is (estimator or motion-capture latency, s); default: the\n"
                   "log's '# state latency S s' comment (float-sim run --log-state estimate writes it), else 0.\n"
                   "A latency left out shows as a lag of every actuator");
-  cmd->callback([a, status, latency_opt]() {
+  cmd->callback([a, status, latency_opt, force_opt, torque_opt]() {
     const std::string c = "diagnose-flight";
     std::string err, text;
     CsvTable log;
@@ -93,11 +98,6 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         log.cols.erase(log.cols.begin() + i);
       }
     }
-    ModelFile model;
-    if (!LoadModelFile(a->model, &model, &err)) {
-      *status = Fail(c, err);
-      return;
-    }
     std::string plant_path = a->plant.empty() ? DefaultDataFileForIdent("plant.json") : a->plant;
     if (plant_path.empty()) {
       *status = Fail(c, "no plant file given and data/plant.json not found (use --plant FILE)");
@@ -108,14 +108,45 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       *status = Fail(c, err);
       return;
     }
-    plant.params.aero.z_upper_m = model.z_upper_m;  // as float-sim flies it
-    plant.params.aero.z_lower_m = model.z_lower_m;
+    const bool airframe = plant.params.airframe != nullptr;
+    ModelFile model;
+    if (airframe) {  // another multirotor: its rotors carry their maps
+      if (!a->model.empty()) {
+        *status = Fail(c, "--model: " + plant_path + " is an airframe plant, whose rotors name their own thrust maps");
+        return;
+      }
+      if (force_opt->count() == 0 || torque_opt->count() == 0) {
+        double f = a->opt.min_force_n, t = a->opt.min_torque_nm;
+        diagnose::ScaleFlightFloorsToVehicle(plant.params, &f, &t);
+        if (force_opt->count() == 0) a->opt.min_force_n = f;
+        if (torque_opt->count() == 0) a->opt.min_torque_nm = t;
+      }
+      if (a->params.empty()) {
+        const std::string beside = (std::filesystem::path(plant_path).parent_path() / "vehicle.json").string();
+        if (std::filesystem::exists(beside)) a->params = beside;
+      }
+    } else {
+      if (a->model.empty()) {
+        *status = Fail(c, "--model FILE is required (the wrench model the vehicle flies with)");
+        return;
+      }
+      if (!LoadModelFile(a->model, &model, &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+      plant.params.aero.z_upper_m = model.z_upper_m;  // as float-sim flies it
+      plant.params.aero.z_lower_m = model.z_lower_m;
+    }
     diagnose::FlightDiagnosis d;
     if (!diagnose::DiagnoseFlight(log, plant.params, a->opt, &d, &err)) {
       *status = Fail(c, err);
       return;
     }
     std::printf("%s", diagnose::FormatFlightDiagnosis(d).c_str());
+    const bool imu = d.before.force_source == "imu";
+    if (imu || airframe)
+      std::printf("measured force: %s\n", imu ? "the IMU's specific force (imu_ax..imu_az) times the mass: measured, not differentiated"
+                                             : "differentiated from the logged velocity (the log has no imu_ax..imu_az)");
     diagnose::FlownAgain again;
     bool flown = false;
     diagnose::FlightIdentity id;
@@ -147,6 +178,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
     j["log"] = a->log;
     j["plant"] = plant_path;
     j["model"] = a->model;
+    if (imu || airframe) j["measured_force"] = imu ? "imu" : "velocity";
     if (flown) {
       j["flown_again"] = {{"scenario", id.scenario}, {"controller", id.controller}, {"seed", id.seed},
                           {"trace_rmse_before_mm", again.trace_rmse_before_mm}, {"trace_rmse_after_mm", again.trace_rmse_after_mm},
@@ -165,6 +197,10 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       ext.comment = "extended by float-ident diagnose-flight from " + a->log + " on " + plant_path +
                     (what.empty() ? " (no finding: unchanged)" : ": " + what);
       ext.provenance = {{"log", a->log}, {"plant", plant_path}, {"model", a->model}};
+      if (airframe) {  // the base plant's sources travel with it; its maps stay found
+        if (!plant.provenance.is_null()) ext.provenance["plant_provenance"] = plant.provenance;
+        sim::RebaseAirframeFiles(&ext, plant_path, a->plant_out);
+      }
       if (!WriteFileAtomically(a->plant_out, sim::PlantFileJson(ext), &err)) {
         *status = Fail(c, err);
         return;

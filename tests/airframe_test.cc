@@ -36,7 +36,8 @@ std::string ModelJson() {
          Num(-kKq * c) + R"(}]}}})";
 }
 
-// A quadrotor-X, 92 mm motor to motor, Crazyflie numbering (M1 front-right, clockwise).
+// A quadrotor-X, 92 mm motor to motor, M1 front-right, numbered clockwise seen from above, the
+// spins alternating (the test pins the sign convention, not a particular vehicle).
 std::string PlantJson(const std::string& torque = R"({"file": "rotor.json", "component": "Tz"})") {
   const double a = 0.046 / std::sqrt(2.0);
   auto pos = [&](double x, double y) {

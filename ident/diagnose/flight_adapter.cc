@@ -86,7 +86,7 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
                     FlightDiagnosis* out, std::string* error) {
   FlightDiagnosis& d = *out;
   d = FlightDiagnosis{};
-  if (!CheckFlightLog(log_in, error)) return false;
+  if (!CheckFlightLog(log_in, plant, error)) return false;
   const CsvTable log = AlignStateTime(log_in, opt.state_latency_s);
   if (!ReplayFlight(log, plant, &d.before, error, opt.smooth_hz)) return false;
   const FlightReplay& r = d.before;

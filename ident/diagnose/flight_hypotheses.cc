@@ -53,6 +53,7 @@ void ToTable(sim::GroundEffectParams* g) {
 
 // Per-rotor constant thrust gain and the ground-effect shapes of that rotor.
 bool RotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  if (ctx.plant.airframe) return true;  // AirframeRotorFamily
   const FlightReplay& r = ctx.replay;
   const int n = r.n;
   for (int i = 0; i < 2; ++i) {
@@ -232,7 +233,7 @@ bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
   m.var_unit = "m/s^2";
   m.S = MassForce(ctx, -1e300);
   m.x = r.accel_g_body.col(2);
-  m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(0.05, q->body.mass + c); };
+  m.apply = [](sim::PlantParams* q, double c) { q->body.mass = std::max(std::min(0.05, 0.5 * q->body.mass), q->body.mass + c); };
   ps->push_back(m);
   return true;
 }
@@ -278,6 +279,7 @@ bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, st
 // refined on the replay itself. Where a rotor's sensitivity shows: its thrust rate on Fz
 // (climb and descent steps), its reaction torque rate on Tz.
 bool LagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
+  if (ctx.plant.airframe) return true;  // AirframeLagFamily
   const FlightReplay& r = ctx.replay;
   struct Lag {
     std::string id, what;
@@ -378,7 +380,9 @@ bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, 
       h.S(k, 3 + j) = -(r.predicted(k, 3 + j) - gyro[j]) / J;  // predicted: already low-passed
     }
     h.smoothed = true;
-    h.apply = [j](sim::PlantParams* q, double c) { q->body.inertia(j, j) = std::max(1e-5, q->body.inertia(j, j) + c); };
+    h.apply = [j](sim::PlantParams* q, double c) {
+      q->body.inertia(j, j) = std::max(std::min(1e-5, 0.5 * q->body.inertia(j, j)), q->body.inertia(j, j) + c);
+    };
     ps->push_back(h);
   }
   return true;
@@ -388,7 +392,7 @@ bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, 
 // slew rate, the surfaces' lift gain (built-in aerodynamics), the battery's thrust exponent.
 bool ActuatorKeyFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
   const sim::PlantParams& p = ctx.plant;
-  {
+  if (!p.airframe) {  // the FLOAT's servos and surfaces
     FlightHypothesis h;
     h.id = "servo_rate_dps";
     h.cause = "the servos slew at another rate than the plant's (a rate limit shows in fast deflection commands only)";
@@ -406,7 +410,7 @@ bool ActuatorKeyFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* 
     h.step = 0.05 * p.servo_rate_dps;
     ps->push_back(h);
   }
-  if (!p.aero_model) {  // a model file has its own lateral force
+  if (!p.aero_model && !p.airframe) {  // a model file has its own lateral force
     for (int i = 0; i < 2; ++i) {
       FlightHypothesis h;
       h.id = std::string("surface_gain[") + std::to_string(i) + "]";
@@ -472,6 +476,221 @@ bool ConditionFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps
   return true;
 }
 
+// Another airframe's rotors (plant "airframe"): each rotor's constant thrust gain and the
+// ground-effect shapes of that rotor, the same shape on every rotor at once (a quadrotor's rotors
+// meet the floor together), and one gain on every rotor (air density, a batch of propellers,
+// the motors' calibration, the stand's mounting against free flight).
+void AirframeToTable(sim::PlantParams* p) {
+  sim::GroundEffectParams& g = p->ground_effect;
+  if (g.law == sim::GroundEffectLaw::kTable) return;
+  for (size_t i = 0; i < p->rotors.size(); ++i) {
+    const double radius = std::isfinite(p->airframe->rotors[i].radius_m) ? p->airframe->rotors[i].radius_m : g.rotor_radius_m;
+    p->rotors[i].ge_table.clear();
+    for (double x : kNodes) p->rotors[i].ge_table.push_back(g.GainOf({}, radius, x * radius));
+  }
+  g.law = sim::GroundEffectLaw::kTable;
+  g.h_over_r = kNodes;
+}
+
+bool AirframeRotorFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  if (!ctx.plant.airframe) return true;
+  const Airframe& af = *ctx.plant.airframe;
+  const FlightReplay& r = ctx.replay;
+  const int n = r.n, nr = static_cast<int>(af.rotors.size());
+  auto command_of = [&](int i) {
+    const std::string name = "u_" + af.rotors[i].command;
+    const int ci = ctx.log.find(name);
+    Eigen::VectorXd x(n);
+    for (int k = 0; k < n; ++k) x[k] = ci >= 0 ? ctx.log.cols[ci][k] : 0.0;
+    return x;
+  };
+  struct Shape {
+    std::string name, law;
+    std::function<double(double)> f;
+  };
+  std::vector<Shape> shapes;
+  for (double sc : {0.5, 1.0, 2.0})
+    shapes.push_back({"exp" + FmtG(sc), "gain(h/R) += c * exp(-(h/R)/" + FmtG(sc) + ")", [sc](double x) { return std::exp(-x / sc); }});
+  shapes.push_back({"cheeseman-bennett", "gain(h/R) += c * (1/(1 - (1/(4 h/R))^2) - 1)", [](double x) {
+                      const double k = 1.0 / (4 * std::max(x, 0.5));
+                      return 1.0 / (1.0 - k * k) - 1.0;
+                    }});
+  auto ge_sens = [&](int i, const Shape& sh) {  // d(wrench)/dc of rotor i's shape
+    Eigen::MatrixXd S = Zero(ctx);
+    const Eigen::MatrixXd dG = r.rotor_dgain.middleCols(6 * i, 6);
+    const double rg = ctx.plant.rotors[i].gain;
+    for (int k = 0; k < n; ++k) {
+      const double phi = sh.f(r.h_over_r[i][k]);
+      S.row(k) = dG.row(k) * (phi < 1e-3 ? 0.0 : rg * phi / std::max(r.ge_nominal[i][k], 1e-6));
+    }
+    return S;
+  };
+  int near = 0;  // ground-effect shapes only when the rotors came within 3 radii of a surface
+  for (double x : r.h_over_r[0]) near += x < 3.0;
+  const bool ground = near >= std::max(20, n / 100);
+  Eigen::MatrixXd S_all = Zero(ctx);
+  Eigen::VectorXd x_all = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < nr; ++i) {
+    const std::string& name = af.rotors[i].name;
+    FlightHypothesis g;
+    g.id = "rotor_gain:" + name;
+    g.cause = "rotor " + name + " gives a different thrust than the plant says (a constant gain)";
+    g.law = "T_" + name + " = (rotor_gain + c) * T";
+    g.unit = "1";
+    g.keys = {"rotor_gain"};
+    g.var = "u_" + af.rotors[i].command;
+    g.var_unit = "1";
+    g.S = r.rotor_dgain.middleCols(6 * i, 6);
+    g.x = command_of(i);
+    g.apply = [i](sim::PlantParams* q, double c) { q->rotors[i].gain += c; };
+    g.nominal = ctx.plant.rotors[i].gain;
+    S_all += g.S;
+    x_all += g.x / nr;
+    ps->push_back(g);
+    if (!ground) continue;
+    for (const Shape& sh : shapes) {
+      FlightHypothesis q;
+      q.id = "ground_effect:" + name + ":" + sh.name;
+      q.cause = "the ground effect on rotor " + name + " is not the plant's law: its thrust gain changes with its height over the surface below";
+      q.law = sh.law + " (rotor " + name + ")";
+      q.unit = "1";
+      q.keys = {"ground_effect"};
+      q.var = "h_" + name + "/R";
+      q.var_unit = "1";
+      q.S = ge_sens(i, sh);
+      q.x = ColOf(r.h_over_r[i]);
+      const auto f = sh.f;
+      q.apply = [i, f](sim::PlantParams* pp, double c) {
+        AirframeToTable(pp);
+        for (size_t j = 0; j < pp->ground_effect.h_over_r.size(); ++j)
+          pp->rotors[i].ge_table[j] = std::max(0.0, pp->rotors[i].ge_table[j] + c * f(pp->ground_effect.h_over_r[j]));
+      };
+      ps->push_back(q);
+    }
+  }
+  if (ground)
+    for (const Shape& sh : shapes) {
+      FlightHypothesis q;
+      q.id = "ground_effect:all:" + sh.name;
+      q.cause = "the ground effect on every rotor is not the plant's law: the thrust gains change with the height over the surface below";
+      q.law = sh.law + " (every rotor)";
+      q.unit = "1";
+      q.keys = {"ground_effect"};
+      q.var = "h_" + af.rotors[0].name + "/R";
+      q.var_unit = "1";
+      q.S = Zero(ctx);
+      for (int i = 0; i < nr; ++i) q.S += ge_sens(i, sh);
+      q.x = ColOf(r.h_over_r[0]);
+      const auto f = sh.f;
+      q.apply = [f](sim::PlantParams* pp, double c) {
+        AirframeToTable(pp);
+        for (auto& rt : pp->rotors)
+          for (size_t j = 0; j < pp->ground_effect.h_over_r.size(); ++j)
+            rt.ge_table[j] = std::max(0.0, rt.ge_table[j] + c * f(pp->ground_effect.h_over_r[j]));
+      };
+      ps->push_back(q);
+    }
+  FlightHypothesis g;
+  g.id = "rotor_gain:all";
+  g.cause = "every rotor gives a different thrust than the plant says, by one gain (air density, propellers, the motors' calibration)";
+  g.law = "T_i = (rotor_gain_i + c) * T_i, every rotor";
+  g.unit = "1";
+  g.keys = {"rotor_gain"};
+  g.var = "u_mean";
+  g.var_unit = "1";
+  g.S = S_all;
+  g.x = x_all;
+  g.apply = [](sim::PlantParams* q, double c) {
+    for (auto& rt : q->rotors) rt.gain += c;
+  };
+  g.nominal = 0;
+  for (const auto& rt : ctx.plant.rotors) g.nominal = std::max(g.nominal, rt.gain);
+  ps->push_back(g);
+  return true;
+}
+
+// Another airframe's motor lags: each rotor's, and every rotor's together (one motor type, one
+// driver), as LagFamily for the FLOAT: the secant of the replay from tau to 2 tau, refined on it.
+bool AirframeLagFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string* error) {
+  if (!ctx.plant.airframe) return true;
+  const Airframe& af = *ctx.plant.airframe;
+  const FlightReplay& r = ctx.replay;
+  const int nr = static_cast<int>(af.rotors.size());
+  std::vector<std::vector<int>> groups;
+  for (int i = 0; i < nr; ++i) groups.push_back({i});
+  std::vector<int> all;
+  for (int i = 0; i < nr; ++i) all.push_back(i);
+  groups.push_back(all);
+  for (const std::vector<int>& rotors : groups) {
+    const bool every = rotors.size() > 1;
+    auto apply = [rotors](sim::PlantParams* pp, double c) {
+      for (int i : rotors) pp->rotors[i].tau_s = std::max(1e-3, pp->rotors[i].tau_s + c);
+    };
+    const double d = ctx.plant.rotors[rotors[0]].tau_s;
+    FlightHypothesis l;
+    if (!ReplaySecant(ctx, apply, d, &l.S, error)) return false;
+    const std::string name = every ? "all" : af.rotors[rotors[0]].name;
+    l.id = "motor_tau_s[" + name + "]";
+    l.cause = every ? "every motor responds with another lag than the plant's" : "the motor of rotor " + name + " responds with another lag than the plant's";
+    l.law = "T_i(s) = T_cmd,i(s) / (1 + (tau + c) s), first-order lag of the commanded thrust (" +
+            (every ? std::string("every rotor") : "rotor " + name) + ")";
+    l.unit = "s";
+    l.keys = {"motor_tau_s"};
+    l.nominal = d;
+    l.step = 0.01;
+    l.var = every ? "rate_u_mean" : "rate_u_" + af.rotors[rotors[0]].command;
+    l.var_unit = "1/s";
+    l.x = Eigen::VectorXd::Zero(r.n);
+    for (int i : rotors) l.x += r.act_rate.col(af.rotors[i].actuator);
+    l.x /= static_cast<double>(rotors.size());
+    l.apply = apply;
+    l.nonlinear = true;
+    l.smoothed = true;
+    ps->push_back(l);
+  }
+  return true;
+}
+
+// The rotors' in-plane drag (the H-force, drag.rotor[j]): each rotor moving through the air
+// edgewise at v_j (body axis j) feels -c v_j T_i along j at its hub, so the force grows with
+// the thrust and the airspeed together (where body drag grows with the airspeed alone), and its
+// torque about the centre of mass is r_i x that force. Airframes only (the replay has each
+// rotor's thrust).
+bool RotorDragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
+  if (!ctx.plant.airframe) return true;
+  const FlightReplay& r = ctx.replay;
+  const int nr = r.rotors;
+  for (int j = 0; j < 2; ++j) {
+    FlightHypothesis h;
+    h.id = std::string("drag.rotor[") + std::to_string(j) + "]";
+    h.cause = std::string("the rotors' in-plane drag along body ") + kXyz[j] +
+              " (H-force: grows with each rotor's thrust and the airspeed) is not the plant's";
+    h.law = std::string("F_") + kXyz[j] + " = -c * v_" + kXyz[j] + " * sum_i T_i, at each hub";
+    h.unit = "N/(m/s)/N";
+    h.keys = {"drag"};
+    h.var = std::string("airspeed_") + kXyz[j];
+    h.var_unit = "m/s";
+    h.nominal = ctx.plant.drag.rotor[j];
+    h.x = r.airspeed_body.col(j);
+    h.S = Zero(ctx);
+    for (int k = 0; k < r.n; ++k) {
+      const double v = r.airspeed_body(k, j);
+      sim::Vec3 f = sim::Vec3::Zero(), tau = sim::Vec3::Zero();
+      for (int i = 0; i < nr; ++i) {
+        sim::Vec3 fi = sim::Vec3::Zero();
+        fi[j] = -v * r.rotor_thrust(k, i);
+        f += fi;
+        tau += sim::AirframeRotorOffset(ctx.plant, i).cross(fi);
+      }
+      h.S.row(k).head<3>() = f.transpose();
+      h.S.row(k).tail<3>() = tau.transpose();
+    }
+    h.apply = [j](sim::PlantParams* q, double c) { q->drag.rotor[j] = std::max(0.0, q->drag.rotor[j] + c); };
+    ps->push_back(h);
+  }
+  return true;
+}
+
 }  // namespace
 
 const std::vector<FlightBound>& FlightBounds() {
@@ -494,6 +713,7 @@ const std::vector<FlightBound>& FlightBounds() {
       {"wind_mps[2]", B::kValue, -3, 3, "a steady vertical wind above 3 m/s is no steady flight condition"},
       {"wind_mps[", B::kValue, -15, 15, "a steady wind above 15 m/s (Beaufort 7): a vehicle of this size does not fly in it"},
       {"battery.thrust_exponent", B::kValue, 0, 4, "thrust falls with the voltage at most as its square (power ~ V^2) and never rises"},
+      {"drag.rotor[", B::kValue, 0, 0.3, "in-plane rotor drag is never negative; above 0.3 per m/s a rotor's drag at 3 m/s would match its thrust"},
   };
   return bounds;
 }
@@ -514,7 +734,8 @@ void ApplyFlightBound(FlightHypothesis* P) {
 
 const std::vector<HypothesisFamily>& FlightHypothesisFamilies() {
   static const std::vector<HypothesisFamily> families = {RotorFamily,   DragFamily,        MassFamily, EventFamily, LagFamily,
-                                                         WindFamily,    InertiaFamily,     ActuatorKeyFamily, ConditionFamily};
+                                                         WindFamily,    InertiaFamily,     ActuatorKeyFamily, ConditionFamily,
+                                                         AirframeRotorFamily, AirframeLagFamily, RotorDragFamily};
   return families;
 }
 

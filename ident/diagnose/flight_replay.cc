@@ -15,11 +15,14 @@ using sim::Vec3;
 const char* kCmd[6] = {"u_eta1", "u_eta2", "u_theta1", "u_theta2", "u_delta1", "u_delta2"};
 
 struct Cols {
-  const std::vector<double>*t, *p[3], *v[3], *q[4], *w[3], *u[6], *vbat = nullptr, *h[2] = {nullptr, nullptr};
+  const std::vector<double>*t, *p[3], *v[3], *q[4], *w[3], *u[6] = {}, *vbat = nullptr;
+  const std::vector<double>* h[kMaxAirframeActuators] = {};
   const std::vector<double>* sig[6] = {};
+  const std::vector<double>* imu[3] = {};
+  int n_u = 6, n_h = 2;
 };
 
-bool Bind(const CsvTable& log, Cols* c, std::string* error) {
+bool Bind(const CsvTable& log, const sim::PlantParams& plant, Cols* c, std::string* error) {
   std::string missing;
   auto need = [&](const char* name) -> const std::vector<double>* {
     const int i = log.find(name);
@@ -40,15 +43,27 @@ bool Bind(const CsvTable& log, Cols* c, std::string* error) {
   const char* qn[4] = {"qw", "qx", "qy", "qz"};
   for (int i = 0; i < 3; ++i) c->p[i] = need(pn[i]), c->v[i] = need(vn[i]), c->w[i] = need(wn[i]);
   for (int i = 0; i < 4; ++i) c->q[i] = need(qn[i]);
-  for (int i = 0; i < 6; ++i) c->u[i] = need(kCmd[i]);
+  const Airframe* af = plant.airframe.get();
+  if (af) {
+    c->n_u = af->num_actuators();
+    c->n_h = static_cast<int>(af->rotors.size());
+    for (int i = 0; i < c->n_u; ++i) c->u[i] = need(("u_" + af->actuators[i]).c_str());
+    for (int i = 0; i < c->n_h; ++i) c->h[i] = opt(("h_" + af->rotors[i].name).c_str());
+  } else {
+    for (int i = 0; i < 6; ++i) c->u[i] = need(kCmd[i]);
+    c->h[0] = opt("h_upper");
+    c->h[1] = opt("h_lower");
+  }
   c->vbat = opt("vbat");
-  c->h[0] = opt("h_upper");
-  c->h[1] = opt("h_lower");
+  const char* in[3] = {"imu_ax", "imu_ay", "imu_az"};
+  for (int i = 0; i < 3; ++i) c->imu[i] = opt(in[i]);
+  if (!c->imu[0] || !c->imu[1] || !c->imu[2]) c->imu[0] = c->imu[1] = c->imu[2] = nullptr;
   const char* sn[6] = {"sigma_Fx", "sigma_Fy", "sigma_Fz", "sigma_Tx", "sigma_Ty", "sigma_Tz"};
   for (int i = 0; i < 6; ++i) c->sig[i] = opt(sn[i]);
   if (!missing.empty()) {
     *error = log.source + ": the flight log lacks " + missing +
-             " (a replay needs time, position, velocity, attitude quaternion, body rates and the six actuator commands)";
+             " (a replay needs time, position, velocity, attitude quaternion, body rates and the " +
+             (af ? "airframe's actuator commands u_<actuator>)" : "six actuator commands)");
     return false;
   }
   if (log.rows() < 20) {
@@ -78,6 +93,13 @@ class ActuatorAero {
     w.tail<3>() -= p_.cg_offset.cross(Vec3(w.head<3>()));
     return w;
   }
+  // An airframe plant: per-rotor gains, the rotors' thrusts out.
+  Vec6 StepAirframe(const Vec6& u_cmd, double dt, const double* gain, double vbat, double* thrust) {
+    Advance(u_cmd, dt);
+    Vec6 w;
+    sim::AirframeWrench(p_, u_, gain, vbat, &w, thrust);
+    return w;
+  }
   sim::PlantAero& aero() { return aero_; }
   const Vec6& u() const { return u_; }
 
@@ -89,8 +111,20 @@ class ActuatorAero {
 
 double Height(const Cols& c, int rotor, size_t k, const sim::PlantParams& p, const sim::BodyState& s) {
   if (c.h[rotor]) return (*c.h[rotor])[k];
+  if (p.airframe) return (s.p + s.q * sim::AirframeRotorOffset(p, rotor)).z();
   const Vec3 r(0, 0, rotor == 0 ? p.aero.z_upper_m : p.aero.z_lower_m);
   return (s.p + s.q * (r - p.cg_offset)).z();
+}
+
+// Each rotor's thrust gain at row k of the log (airframe plants); factor: the same without
+// rotor_gain (what a change of rotor_gain multiplies).
+void AirframeGains(const Cols& c, size_t k, const sim::PlantParams& p, const sim::BodyState& s, double vb, double v0,
+                   double* gain, double* factor, double* h) {
+  for (int i = 0; i < c.n_h; ++i) {
+    h[i] = Height(c, i, k, p, s);
+    gain[i] = sim::AirframeRotorGain(p, i, vb, v0, h[i]);
+    factor[i] = p.rotors[i].gain != 0 ? gain[i] / p.rotors[i].gain : 0.0;
+  }
 }
 
 Vec3 DragForceBody(const sim::PlantParams& p, const Vec3& vb) {
@@ -99,10 +133,12 @@ Vec3 DragForceBody(const sim::PlantParams& p, const Vec3& vb) {
 
 }  // namespace
 
-bool CheckFlightLog(const CsvTable& log, std::string* error) {
+bool CheckFlightLog(const CsvTable& log, const sim::PlantParams& plant, std::string* error) {
   Cols c;
-  return Bind(log, &c, error);
+  return Bind(log, plant, &c, error);
 }
+
+bool CheckFlightLog(const CsvTable& log, std::string* error) { return CheckFlightLog(log, sim::PlantParams{}, error); }
 
 double KernelSigmaRows(const std::vector<double>& t, double hz) {
   if (!(hz > 0) || t.size() < 2) return 0;
@@ -171,7 +207,13 @@ CsvTable AlignStateTime(const CsvTable& log, double latency_s) {
 bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* out, std::string* error,
                   double smooth_hz) {
   Cols c;
-  if (!Bind(log, &c, error)) return false;
+  if (!Bind(log, p, &c, error)) return false;
+  const bool af = p.airframe != nullptr;
+  if (af && p.rotors.size() != p.airframe->rotors.size()) {
+    *error = "the plant has " + std::to_string(p.rotors.size()) + " rotor entries for an airframe of " +
+             std::to_string(p.airframe->rotors.size()) + " rotors";
+    return false;
+  }
   {
     sim::PlantAero probe(p);
     if (!probe.ok()) {
@@ -184,9 +226,14 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   FlightReplay& r = *out;
   r = FlightReplay{};
   r.n = n;
+  r.rotors = af ? c.n_h : 2;
+  r.h_over_r.assign(r.rotors, {});
+  r.ge_nominal.assign(r.rotors, {});
+  if (af) r.rotor_thrust.resize(n, r.rotors);
+  if (c.imu[0]) r.force_source = "imu";
   r.measured.resize(n, 6);
   r.predicted.resize(n, 6);
-  r.rotor_dgain.resize(n, 12);
+  r.rotor_dgain.resize(n, 6 * r.rotors);
   r.airspeed_body.resize(n, 3);
   r.rates.resize(n, 3);
   r.accel_g_body.resize(n, 3);
@@ -194,8 +241,8 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   r.force_needed.resize(n, 3);
   r.act_rate.resize(n, 6);
   r.sigma.resize(n, 6);
-  Vec6 u0;
-  for (int i = 0; i < 6; ++i) u0[i] = (*c.u[i])[0];
+  Vec6 u0 = Vec6::Zero();
+  for (int i = 0; i < c.n_u; ++i) u0[i] = (*c.u[i])[0];
   ActuatorAero act(p, u0);
   const double v0 = c.vbat ? (*c.vbat)[0] : 1.0;
   const double eps = 1e-4;
@@ -209,44 +256,85 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
     const Quat qm = s0.q.slerp(0.5, s1.q);
     const Mat3 R = qm.toRotationMatrix();
     const Vec3 vm = 0.5 * (s0.v + s1.v), wm = 0.5 * (s0.w + s1.w);
-    Vec6 u;
-    for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+    Vec6 u = Vec6::Zero();
+    for (int i = 0; i < c.n_u; ++i) u[i] = (*c.u[i])[k];
     // Thrust gains at the start of the interval (as the truth plant holds them over a step).
     const double vb = c.vbat ? (*c.vbat)[k] : v0;
-    const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
-    std::array<double, 2> gain;
-    double hh[2];
-    for (int i = 0; i < 2; ++i) {
-      hh[i] = Height(c, i, k, p, s0);
-      const double ge = p.ground_effect.Gain(i, hh[i]);
-      gain[i] = p.aero.rotor_gain[i] * batt * ge;
-      r.h_over_r[i].push_back(hh[i] / p.ground_effect.rotor_radius_m);
-      r.ge_nominal[i].push_back(ge);
-    }
-    const double aux[3] = {vb, hh[0], hh[1]};
-    const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
-    Vec6 w = Vec6::Zero(), dg[2] = {Vec6::Zero(), Vec6::Zero()};
-    for (int j = 0; j < sub; ++j) {
-      w += act.Step(u, dt / sub, gain, aux);
-      for (int i = 0; i < 2; ++i) {  // sensitivity to each rotor's constant gain at these actuators
-        std::array<double, 2> g2 = gain;
-        g2[i] += eps * batt * p.ground_effect.Gain(i, hh[i]);
-        Vec6 w2;
-        act.aero().Wrench(act.u(), g2, aux, &w2);
-        w2.tail<3>() -= p.cg_offset.cross(Vec3(w2.head<3>()));
-        Vec6 w1;
-        act.aero().Wrench(act.u(), gain, aux, &w1);
-        w1.tail<3>() -= p.cg_offset.cross(Vec3(w1.head<3>()));
-        dg[i] += (w2 - w1) / eps;
-      }
-    }
-    w /= sub;
     const Vec3 air_b = R.transpose() * (vm - p.wind);
-    Vec6 pred;
-    pred.head<3>() = w.head<3>() + DragForceBody(p, air_b);
-    pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm);
+    Vec6 w = Vec6::Zero(), pred;
+    if (af) {
+      double gain[kMaxAirframeActuators], factor[kMaxAirframeActuators], hh[kMaxAirframeActuators];
+      AirframeGains(c, k, p, s0, vb, v0, gain, factor, hh);
+      for (int i = 0; i < c.n_h; ++i) {
+        const double radius = std::isfinite(p.airframe->rotors[i].radius_m) ? p.airframe->rotors[i].radius_m
+                                                                             : p.ground_effect.rotor_radius_m;
+        r.h_over_r[i].push_back(hh[i] / radius);
+        r.ge_nominal[i].push_back(p.ground_effect.GainOf(p.rotors[i].ge_table, radius, hh[i]));
+      }
+      const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
+      double thrust[kMaxAirframeActuators], tsum[kMaxAirframeActuators] = {};
+      Eigen::MatrixXd dg = Eigen::MatrixXd::Zero(6, c.n_h);
+      for (int j = 0; j < sub; ++j) {
+        w += act.StepAirframe(u, dt / sub, gain, vb, thrust);
+        for (int i = 0; i < c.n_h; ++i) {  // each rotor's wrench per unit of its rotor_gain (linear in it)
+          double g1[kMaxAirframeActuators] = {};
+          g1[i] = factor[i];
+          Vec6 wi;
+          sim::AirframeWrench(p, act.u(), g1, vb, &wi);
+          dg.col(i) += wi;
+          tsum[i] += thrust[i];
+        }
+      }
+      w /= sub;
+      for (int i = 0; i < c.n_h; ++i) {
+        r.rotor_dgain.row(k).segment<6>(6 * i) = (dg.col(i) / sub).transpose();
+        r.rotor_thrust(k, i) = tsum[i] / sub;
+      }
+      double tmean[kMaxAirframeActuators];
+      for (int i = 0; i < c.n_h; ++i) tmean[i] = tsum[i] / sub;
+      Vec3 fh, th;
+      sim::RotorDragWrench(p, tmean, air_b, &fh, &th);
+      pred.head<3>() = w.head<3>() + DragForceBody(p, air_b) + fh;
+      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm) + th;
+    } else {
+      const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
+      std::array<double, 2> gain;
+      double hh[2];
+      for (int i = 0; i < 2; ++i) {
+        hh[i] = Height(c, i, k, p, s0);
+        const double ge = p.ground_effect.Gain(i, hh[i]);
+        gain[i] = p.aero.rotor_gain[i] * batt * ge;
+        r.h_over_r[i].push_back(hh[i] / p.ground_effect.rotor_radius_m);
+        r.ge_nominal[i].push_back(ge);
+      }
+      const double aux[3] = {vb, hh[0], hh[1]};
+      const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
+      Vec6 dg[2] = {Vec6::Zero(), Vec6::Zero()};
+      for (int j = 0; j < sub; ++j) {
+        w += act.Step(u, dt / sub, gain, aux);
+        for (int i = 0; i < 2; ++i) {  // sensitivity to each rotor's constant gain at these actuators
+          std::array<double, 2> g2 = gain;
+          g2[i] += eps * batt * p.ground_effect.Gain(i, hh[i]);
+          Vec6 w2;
+          act.aero().Wrench(act.u(), g2, aux, &w2);
+          w2.tail<3>() -= p.cg_offset.cross(Vec3(w2.head<3>()));
+          Vec6 w1;
+          act.aero().Wrench(act.u(), gain, aux, &w1);
+          w1.tail<3>() -= p.cg_offset.cross(Vec3(w1.head<3>()));
+          dg[i] += (w2 - w1) / eps;
+        }
+      }
+      w /= sub;
+      pred.head<3>() = w.head<3>() + DragForceBody(p, air_b);
+      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm);
+      r.rotor_dgain.row(k).head<6>() = (dg[0] / sub).transpose();
+      r.rotor_dgain.row(k).tail<6>() = (dg[1] / sub).transpose();
+    }
     const Vec3 a = (s1.v - s0.v) / dt;
-    const Vec3 ag = R.transpose() * (a + Vec3(0, 0, p.gravity));
+    // The IMU's specific force where the log has it (measured), else the velocity's difference.
+    const Vec3 ag = c.imu[0] ? Vec3(0.5 * ((*c.imu[0])[k] + (*c.imu[0])[k + 1]), 0.5 * ((*c.imu[1])[k] + (*c.imu[1])[k + 1]),
+                                    0.5 * ((*c.imu[2])[k] + (*c.imu[2])[k + 1]))
+                             : Vec3(R.transpose() * (a + Vec3(0, 0, p.gravity)));
     const Mat3& J = p.body.inertia;
     Vec6 meas;
     meas.head<3>() = p.body.mass * ag;
@@ -254,15 +342,13 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
     r.t.push_back(t0);
     r.measured.row(k) = meas.transpose();
     r.predicted.row(k) = pred.transpose();
-    r.rotor_dgain.row(k).head<6>() = (dg[0] / sub).transpose();
-    r.rotor_dgain.row(k).tail<6>() = (dg[1] / sub).transpose();
     r.airspeed_body.row(k) = air_b.transpose();
     r.rates.row(k) = wm.transpose();
     r.accel_g_body.row(k) = ag.transpose();
     r.aero_force.row(k) = w.head<3>().transpose();
     r.force_needed.row(k) = pred.head<3>().transpose();
     for (int i = 0; i < 6; ++i) {
-      r.act_rate(k, i) = ((*c.u[i])[k + 1] - (*c.u[i])[k]) / dt;
+      r.act_rate(k, i) = c.u[i] ? ((*c.u[i])[k + 1] - (*c.u[i])[k]) / dt : 0.0;
       r.sigma(k, i) = c.sig[i] ? (*c.sig[i])[k] : std::numeric_limits<double>::quiet_NaN();
     }
     r.vbat.push_back(vb);
@@ -275,11 +361,21 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   return true;
 }
 
+void ScaleFlightFloorsToVehicle(const sim::PlantParams& p, double* min_force_n, double* min_torque_nm) {
+  if (!p.airframe) return;
+  constexpr double kFloatMass = 1.85, kFloatLever = 0.105;
+  double arm = 0;
+  for (const auto& r : p.airframe->rotors) arm = std::max(arm, r.position_m.norm());
+  *min_force_n *= p.body.mass / kFloatMass;
+  *min_torque_nm *= p.body.mass * std::max(arm, 1e-3) / (kFloatMass * kFloatLever);
+}
+
 double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon, int stride,
                     const std::vector<bool>& mask) {
   Cols c;
   std::string err;
-  if (!Bind(log, &c, &err)) return std::numeric_limits<double>::quiet_NaN();
+  if (!Bind(log, p, &c, &err)) return std::numeric_limits<double>::quiet_NaN();
+  const bool af = p.airframe != nullptr;
   const int rows = static_cast<int>(log.rows());
   const double v0 = c.vbat ? (*c.vbat)[0] : 1.0;
   double se = 0;
@@ -294,37 +390,49 @@ double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon,
     // behind its command in a climb).
     int k_warm = k0;
     while (k_warm > 0 && (*c.t)[k0] - (*c.t)[k_warm - 1] <= 0.5 + 1e-9) --k_warm;
-    Vec6 u_prev;
-    for (int i = 0; i < 6; ++i) u_prev[i] = (*c.u[i])[k_warm];
+    Vec6 u_prev = Vec6::Zero();
+    for (int i = 0; i < c.n_u; ++i) u_prev[i] = (*c.u[i])[k_warm];
     ActuatorAero act(q, u_prev);
     for (int k = k_warm; k < k0; ++k) {
-      Vec6 u;
-      for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+      Vec6 u = Vec6::Zero();
+      for (int i = 0; i < c.n_u; ++i) u[i] = (*c.u[i])[k];
       const double dt = (*c.t)[k + 1] - (*c.t)[k];
       const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
       for (int j = 0; j < sub; ++j) act.Advance(u, dt / sub);
     }
     for (int k = k0; k < k0 + horizon; ++k) {
       const double dt = (*c.t)[k + 1] - (*c.t)[k];
-      Vec6 u;
-      for (int i = 0; i < 6; ++i) u[i] = (*c.u[i])[k];
+      Vec6 u = Vec6::Zero();
+      for (int i = 0; i < c.n_u; ++i) u[i] = (*c.u[i])[k];
       const double vb = c.vbat ? (*c.vbat)[k] : v0;
       const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
       std::array<double, 2> gain;
-      double hh[2];
-      for (int i = 0; i < 2; ++i) {
-        hh[i] = Height(c, i, k, p, s);
-        gain[i] = p.aero.rotor_gain[i] * batt * p.ground_effect.Gain(i, hh[i]);
+      double hh[kMaxAirframeActuators], gain_af[kMaxAirframeActuators], factor[kMaxAirframeActuators];
+      if (af) {
+        AirframeGains(c, k, p, s, vb, v0, gain_af, factor, hh);
+      } else {
+        for (int i = 0; i < 2; ++i) {
+          hh[i] = Height(c, i, k, p, s);
+          gain[i] = p.aero.rotor_gain[i] * batt * p.ground_effect.Gain(i, hh[i]);
+        }
       }
       const double aux[3] = {vb, hh[0], hh[1]};
       const int sub = std::max(1, static_cast<int>(std::lround(dt / 1e-3)));
       for (int j = 0; j < sub; ++j) {
-        const Vec6 w = act.Step(u, dt / sub, gain, aux);
+        double thrust[kMaxAirframeActuators] = {};
+        const Vec6 w = af ? act.StepAirframe(u, dt / sub, gain_af, vb, thrust) : act.Step(u, dt / sub, gain, aux);
         auto ext = [&](const sim::BodyState& st) {
           sim::ExternalWrench e;
           const Mat3 R = st.q.toRotationMatrix();
-          e.force_inertial = R * DragForceBody(p, R.transpose() * (st.v - p.wind));
+          const Vec3 air = R.transpose() * (st.v - p.wind);
+          e.force_inertial = R * DragForceBody(p, air);
           e.torque_body = -p.drag.angular.cwiseProduct(st.w);
+          if (af) {
+            Vec3 fh, th;
+            sim::RotorDragWrench(p, thrust, air, &fh, &th);
+            e.force_inertial += R * fh;
+            e.torque_body += th;
+          }
           return e;
         };
         s = sim::Rk4Step(s, p.body, w.head<3>(), w.tail<3>(), p.gravity, dt / sub, ext);

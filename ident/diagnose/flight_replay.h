@@ -2,9 +2,17 @@
 // Replay of a flight log through a plant (sim/plant): the logged actuator commands through the
 // plant's actuator dynamics and aerodynamics at the logged states, against the measured motion.
 // Only what a real vehicle logs is read: t, position x y z, velocity vx vy vz, attitude qw..qz,
-// body rates wx wy wz, the commands u_eta1 ... u_delta2, vbat, and the rotor heights h_upper /
-// h_lower (from the position and the scene; without them: height above a floor at z = 0). Never
-// the simulator's truth-only columns (wt_*, act_*, payload_kg).
+// body rates wx wy wz, the commands u_eta1 ... u_delta2 (another airframe: u_<actuator> of its
+// plant file), vbat, the rotor heights h_upper / h_lower (an airframe: h_<rotor>; from the
+// position and the scene; without them: height above a floor at z = 0), and the IMU's specific
+// force imu_ax..imu_az where the log has it. Never the simulator's truth-only columns (wt_*,
+// act_*, payload_kg).
+//
+// An airframe plant (sim::PlantParams::airframe): the predicted wrench is its rotors' (each
+// rotor's lag, thrust map at the logged vbat, gain, ground effect at its hub, arm and reaction
+// torque about the offset CoM), the body drag and the rotors' in-plane drag (drag.rotor) at the
+// airspeed. With imu_ax..imu_az the measured force is the mass times the IMU's specific force
+// (interval mean of its two rows): measured, not differentiated (force_source says which).
 //
 // Per control interval k (t_k to t_k+1, commands held): measured body wrench from the logged
 // motion, m R^T (dv/dt + g e_z) and J dw/dt + w x J w (differences of logged velocities and
@@ -34,14 +42,22 @@ struct FlightReplay {
   int n = 0;                      // intervals
   std::vector<double> t;          // interval start, s
   Eigen::MatrixXd measured, predicted, residual;  // n x 6 (N, N*m), body frame
-  Eigen::MatrixXd rotor_dgain;    // n x 12: d(wrench)/d(rotor gain), upper (0..5) and lower (6..11)
+  // n x 6 per rotor: d(wrench)/d(rotor gain) of rotor i in columns 6i..6i+5 (the FLOAT: upper,
+  // lower; an airframe: its rotors in order).
+  Eigen::MatrixXd rotor_dgain;
+  int rotors = 2;                 // rotors of the plant (the FLOAT's two, or the airframe's)
+  Eigen::MatrixXd rotor_thrust;   // n x rotors: each rotor's mean thrust, N (airframes; FLOAT: empty)
+  // Where the measured force comes from: "imu" (the log's imu_ax..az specific force times the
+  // mass: measured) or "velocity" (m R^T (dv/dt + g e_z), differentiated from the logged velocity).
+  std::string force_source = "velocity";
   Eigen::MatrixXd airspeed_body;  // n x 3, m/s
   Eigen::MatrixXd rates;          // n x 3, rad/s (mid-interval)
   Eigen::MatrixXd accel_g_body;   // n x 3: R^T (a + g e_z), m/s^2
   Eigen::MatrixXd aero_force;     // n x 3: predicted aerodynamic force, N
   Eigen::MatrixXd force_needed;   // n x 3: predicted force (aero + drag), N, not low-passed
   Eigen::MatrixXd act_rate;       // n x 6: command rate of change (per s, deg/s for surfaces)
-  std::vector<double> h_over_r[2], ge_nominal[2], vbat, speed;
+  std::vector<std::vector<double>> h_over_r, ge_nominal;  // per rotor, per interval
+  std::vector<double> vbat, speed;
   Eigen::MatrixXd sigma;          // n x 6 logged L1 estimate (NaN when the log has none)
   double smooth_hz = 0;           // the low-pass measured and predicted went through (0: none)
 };
@@ -59,10 +75,16 @@ double KernelSigmaRows(const std::vector<double>& t, double hz);
 // vehicle had at t_k when the estimator is latency_s late. Rows past the last state are dropped.
 CsvTable AlignStateTime(const CsvTable& log, double latency_s);
 
-// The columns a replay needs; the error names what is missing.
+// The columns a replay through `plant` needs (the FLOAT's without it); the error names what is missing.
+bool CheckFlightLog(const CsvTable& log, const sim::PlantParams& plant, std::string* error);
 bool CheckFlightLog(const CsvTable& log, std::string* error);
 bool ReplayFlight(const CsvTable& log, const sim::PlantParams& plant, FlightReplay* out, std::string* error,
                   double smooth_hz = 0);
+
+// The smallest effects worth a finding (diagnose-flight's defaults, 0.05 N and 0.004 N*m, set
+// for the 1.85 kg FLOAT) scaled to an airframe plant: force by its mass, torque by its mass
+// times its largest rotor arm (the FLOAT's lever: 0.105 m). The FLOAT's are unchanged.
+void ScaleFlightFloorsToVehicle(const sim::PlantParams& plant, double* min_force_n, double* min_torque_nm);
 
 // Short-horizon prediction: from each logged state (every `stride` rows) integrate the plant
 // with the logged commands for `horizon` rows and compare with the logged position; RMS of the

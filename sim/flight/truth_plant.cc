@@ -205,6 +205,9 @@ void TruthPlant::Reset(const BodyState& s, const Vec6& u0) {
       v = p_.battery.v_full - p_.battery.r_internal * CurrentOf(p_.battery, thrust_af_.data(), n, v);
     }
     vbat_ = v_start_ = v;
+    // What the IMU reads at the start: the rotors' force at the first command, over the mass.
+    AirframeWrench(p_, u0, g, v, &w, thrust_af_.data());
+    specific_force_ = w.head<3>() / mp_.mass;
     return;
   }
   // The heights at the start (else 0 until the first step: in the log's first row and for an

@@ -273,4 +273,30 @@ std::string PlantFileJson(const PlantFile& f) {
   return j.dump(2) + "\n";
 }
 
+void RebaseAirframeFiles(PlantFile* f, const std::string& from_plant_path, const std::string& to_plant_path) {
+  if (!f->params.airframe) return;
+  namespace fs = std::filesystem;
+  const fs::path from = fs::absolute(fs::path(from_plant_path)).parent_path();
+  const fs::path to = fs::absolute(fs::path(to_plant_path)).parent_path();
+  if (from.lexically_normal() == to.lexically_normal()) return;
+  auto af = std::make_shared<Airframe>(*f->params.airframe);
+  auto rebase = [&](nlohmann::ordered_json& m) {
+    if (!m.is_object() || !m.contains("file") || !m["file"].is_string()) return;
+    const fs::path p(m["file"].get<std::string>());
+    if (p.is_absolute()) return;
+    m["file"] = (from / p).lexically_normal().lexically_relative(to).string();
+  };
+  auto maps = [&](nlohmann::ordered_json& o) {
+    if (!o.is_object()) return;
+    for (const char* k : {"thrust", "torque", "force"})
+      if (o.contains(k)) rebase(o[k]);
+  };
+  nlohmann::ordered_json& j = af->json;
+  if (j.contains("rotor_defaults")) maps(j["rotor_defaults"]);
+  for (const char* list : {"rotors", "surfaces"})
+    if (j.contains(list) && j[list].is_array())
+      for (auto& o : j[list]) maps(o);
+  f->params.airframe = af;
+}
+
 }  // namespace flt::sim

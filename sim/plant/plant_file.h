@@ -37,5 +37,8 @@ bool ParsePlantFile(std::string_view text, const std::string& source, PlantFile*
 bool LoadPlantFile(const std::string& path, PlantFile* out, std::string* error);
 // Every key, in the contract's order (the writer of float-ident diagnose-flight -o).
 std::string PlantFileJson(const PlantFile& f);
+// An airframe's map files are relative to the plant file's folder: a copy of the plant written
+// to another folder has them rewritten relative to that one (absolute paths stay).
+void RebaseAirframeFiles(PlantFile* f, const std::string& from_plant_path, const std::string& to_plant_path);
 
 }  // namespace flt::sim
