@@ -181,10 +181,12 @@ class FakeNetFt {
         }
       }
       if (!streaming) continue;
-      // Catch up with the clock (bounded burst), one record per datagram.
-      for (int burst = 0; burst < 20 && MonotonicSeconds() >= next; ++burst) {
+      // Catch up with the clock, one record per datagram. The device's time is the records'
+      // nominal time (next), not when this thread got to run: a stall of this thread delays
+      // the records' delivery (as a network would), never what the device measured or withheld.
+      for (int burst = 0; burst < 2000 && MonotonicSeconds() >= next; ++burst) {
+        const double t = next - t_start;
         next += 1.0 / cfg_.rate_hz;
-        const double t = MonotonicSeconds() - t_start;
         const bool outage = cfg_.outage_at_s >= 0 && t >= cfg_.outage_at_s && t < cfg_.outage_at_s + cfg_.outage_s;
         const bool late_ok = seq - cfg_.first_seq > 50;
         auto dropped = [&](uint32_t s) { return late_ok && cfg_.drop_mod && s % cfg_.drop_mod == 0; };

@@ -287,7 +287,17 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
     const LinkStats before = sensor->stats();
     const int disc_before = rep->disconnects;
     const double t_step = now();
-    double next_cmd = t_step, record_time = 0, last_tick = t_step, last_flush = t_step;
+    double next_cmd = t_step, record_time = 0, last_flush = t_step;
+    // Settling counts from the sink's acknowledgement of this setpoint's first command (when the
+    // actuators got it, not when it was sent: a late delivery must not eat into the settling).
+    // Recording time is counted on the samples: from the window's start (or the previous sample
+    // in it) to each sample, a pause counting at most max_pause. Counted on the loop's clock, a
+    // stall of this process or of the stream ended a window with the samples queued meanwhile
+    // still unread (they went to the next setpoint's settling rows).
+    const double max_pause = 0.25 * opt.disconnect_s;
+    double window_start = NAN, last_in_window = NAN;
+    uint32_t first_cmd = 0;
+    bool sent = false;
     double win_start = NAN, win_end = NAN;
     Accum acc;
     acc.sum.assign(chans.size(), 0);
@@ -310,13 +320,23 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
           end_reason = std::string("actuator link failed: ") + ActuatorStatusName(as);
           break;
         }
+        if (!sent) first_cmd = act->last_sent();
+        sent = true;
         next_cmd = std::max(next_cmd + 1.0 / opt.command_rate_hz, tn);
-        act->PollAcks();
+        if (!std::isnan(window_start)) act->PollAcks();  // keep the acknowledgements drained
       }
-      const bool settling = tn - t_step < opt.settle_s;
-      if (!settling && !disconnected) record_time += tn - std::max(last_tick, t_step + opt.settle_s);
-      last_tick = tn;
-      if (!settling && record_time >= opt.record_s) {
+      if (sent && std::isnan(window_start)) {
+        if (static_cast<int32_t>(act->PollAcks() - first_cmd) >= 0) {
+          window_start = now() + opt.settle_s;
+          last_in_window = window_start;
+        } else if (tn - t_step > opt.give_up_s) {
+          rep->aborted = true;
+          end_reason = "the actuator sink did not acknowledge setpoint " + std::to_string(k) + " within " +
+                       std::to_string(opt.give_up_s) + " s; resume with --resume";
+          break;
+        }
+      }
+      if (record_time >= opt.record_s) {
         step_ok = true;
         break;
       }
@@ -358,7 +378,11 @@ bool RecordPlan(const Plan& plan, const std::string& hash, ForceTorqueSensor* se
       for (int c = 0; c < 6; ++c)
         if (!(std::abs(smp.w[c]) <= (c < 3 ? opt.max_force_n : opt.max_torque_nm))) oor = true;
       if (oor) ++rep->out_of_range;
-      const bool in_window = !(ts - t_step < opt.settle_s);
+      const bool in_window = ts >= window_start;  // false while not acknowledged (NaN)
+      if (in_window) {
+        record_time += std::min(std::max(0.0, ts - last_in_window), max_pause);
+        last_in_window = std::max(last_in_window, ts);
+      }
       std::string& b = raw.buf();
       AppendNumber(&b, ts);
       b += ',' + std::to_string(k) + (in_window ? ",0" : ",1");

@@ -40,7 +40,10 @@ namespace flt {
 struct RecordOptions {
   std::string raw_path;
   std::string summary_path;
-  double settle_s = 0.6;
+  double settle_s = 0.6;         // from the sink's acknowledgement of the setpoint's first command
+  // Recording time per setpoint, counted on the samples' arrival times: a pause in the stream
+  // counts up to a quarter of disconnect_s (a host or network stall, after which the queued
+  // samples arrive together, does not shorten the window).
   double record_s = 1.0;
   double command_rate_hz = 50;   // commands are re-sent at this rate (the sink's watchdog)
   double disconnect_s = 0.25;    // no sample for this long counts as a disconnect

@@ -1,10 +1,12 @@
 #include "ident/sensors/netft_rdt.h"
 
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 
 #include "runtime/io/io_fd.h"
 #include "runtime/io/wire.h"
@@ -75,6 +77,10 @@ bool NetFtSensor::Start(std::string* error) {
   if (fd_ < 0) {
     fd_ = OpenUdpClient(opt_.host, opt_.port, error);
     if (fd_ < 0) return false;
+    // The kernel's receive time of each datagram: a sample's time is when it arrived, however
+    // late this process reads it (a stall while a file is synced, a busy host).
+    const int on = 1;
+    ::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
   }
   // The sequence tracker is kept: packets missed while the link was down count as lost (a
   // device that renumbers on restart shows up as a resync).
@@ -117,7 +123,14 @@ ReadStatus NetFtSensor::Read(FtSample* out, int timeout_ms) {
       if (MonotonicSeconds() >= deadline) return ReadStatus::kTimeout;
       continue;
     }
-    const ssize_t n = ::recv(fd_, buf_, sizeof buf_, MSG_DONTWAIT);
+    iovec iov{buf_, sizeof buf_};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec))];
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
     if (n < 0) {
       if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
       if (errno == ECONNREFUSED) continue;  // ICMP from a device not (yet) listening
@@ -131,6 +144,15 @@ ReadStatus NetFtSensor::Read(FtSample* out, int timeout_ms) {
     pending_ = count;
     next_ = 0;
     pending_time_ = MonotonicSeconds();
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c))
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec arrived, real_now;
+        std::memcpy(&arrived, CMSG_DATA(c), sizeof arrived);
+        ::clock_gettime(CLOCK_REALTIME, &real_now);
+        // CLOCK_REALTIME to the monotonic clock: the receive happened this long before now.
+        const double ago = (real_now.tv_sec - arrived.tv_sec) + 1e-9 * (real_now.tv_nsec - arrived.tv_nsec);
+        if (ago >= 0 && ago < 10) pending_time_ -= ago;
+      }
   }
 }
 
