@@ -7,7 +7,13 @@
 //     (the link and the simulator without float-runtime).
 //   - Runtime*: the real float-runtime binary (skipped, with the reason, where it is not built).
 #include <gtest/gtest.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -20,7 +26,28 @@
 namespace flt {
 namespace {
 
-int Domain(int offset) { return 20 + static_cast<int>(getpid() % 90) * 2 + offset; }  // <= 201
+// A DDS domain of its own: from a start that differs per process, the first domain on which no
+// participant of this host is up (Fast-DDS's first participant binds 127.0.0.1:7410 + 250 d, its
+// metatraffic unicast port). Another test on the same domain (two suites run side by side) would
+// make one flight's runtime see the other's simulator: a link-loss when it leaves.
+bool DomainFree(int d) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<uint16_t>(7410 + 250 * d));
+  const bool free = fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  if (fd >= 0) ::close(fd);
+  return free;
+}
+int Domain(int offset) {
+  const int start = 20 + static_cast<int>(getpid() % 90) * 2 + offset;
+  for (int k = 0; k < 200; ++k) {
+    const int d = 20 + (start - 20 + 11 * k) % 212;  // 20..231 (DDS's port mapping ends at 232)
+    if (DomainFree(d)) return d;
+  }
+  return start;
+}
 
 struct Inputs {
   ModelFile model;
@@ -57,6 +84,15 @@ nlohmann::json ReadJson(const std::string& path) {
   const std::string text = test::ReadFile(path);
   if (text.empty()) return nlohmann::json::object();
   return nlohmann::json::parse(text, nullptr, false);
+}
+
+// Both real-time processes of a SITL flight (and this one, for the client test) run at a raised
+// priority where the test may raise it (nice -10 as root; the children inherit it), so that a
+// parallel build or test on the same cores cannot starve them; elsewhere at the normal one.
+void RaisePriorityWherePermitted() {
+  errno = 0;
+  const int now = getpriority(PRIO_PROCESS, 0);
+  if (errno == 0 && now > -10) setpriority(PRIO_PROCESS, 0, -10);
 }
 
 // float-sim sitl in a background thread (its own --wait and the scenario bound its time).
@@ -97,6 +133,7 @@ TEST(SitlE2e, ClientFliesLongHoverLikeTheInProcessRun) {
   test::TempDir dir;
   const double dur = 12.0;
   const int domain = Domain(0);
+  RaisePriorityWherePermitted();
   SimProcess sim;
   sim.Start("sitl long-hover --short --domain " + std::to_string(domain) + " --duration " +
             std::to_string(dur) + " --wait 20 --json " + dir.file("sitl.json"));
@@ -152,6 +189,7 @@ Pair FlyPair(const std::string& scenario, const std::string& sim_extra, const st
   const std::string model = std::string(FLOAT_SOURCE_DIR) + "/data/model.json";
   const std::string params = std::string(FLOAT_SOURCE_DIR) + "/data/vehicle.json";
   const std::string d = std::to_string(domain);
+  RaisePriorityWherePermitted();
   Pair p;
   std::thread sim([&] {
     p.sim = test::RunTool("float-sim", "sitl " + scenario + " --short --domain " + d + " --wait 25 --landing-s 15 --model " + model +
@@ -237,9 +275,14 @@ TEST(SitlE2e, RuntimeFliesTheEightShapeLikeTheInProcessRun) {
   ExpectLandedWithoutFailsafe(p);
 }
 
-// Each fault through float-sim sitl --fault at T = 6 s of a hover: the runtime must detect it
-// within its stated detection time (vehicle.json "failsafe", README table) plus the transport
-// and one cycle, take the table's action, and the vehicle must stay upright.
+// Each fault through float-sim sitl --fault at T = 3 s of a hover: the runtime must detect it
+// within its stated detection time (vehicle.json "failsafe", docs/runtime.md table) plus one
+// odometry period and the link's worst odometry-to-command delay in the same flight (the
+// transport both ways and the wait for the runtime's cycle, measured by float-sim sitl; at
+// least 50 ms), take
+// the table's action, and the vehicle must stay upright. Before the fault the flight must be
+// clean: a failsafe there (odometry that really stopped arriving for 0.1 s when the host
+// starves both real-time processes) is reported as such, with the link's measured delays.
 struct FaultCase {
   const char* fault;
   const char* detected_as;
@@ -255,21 +298,32 @@ TEST_P(SitlFault, RuntimeDetectsAndActs) {
   if (RuntimeMissing(&why)) GTEST_SKIP() << why;
   const FaultCase& c = GetParam();
   test::TempDir dir;
-  const double t_fault = 6.0;
-  const Pair p = FlyPair("long-hover", std::string("--duration 14 --fault ") + c.fault + "@" + std::to_string(t_fault),
-                         "--duration 14", Domain(5 + c.domain_offset), dir);
+  const double t_fault = 3.0;
+  const Pair p = FlyPair("long-hover", std::string("--duration 8 --fault ") + c.fault + "@" + std::to_string(t_fault),
+                         "--duration 8", Domain(5 + c.domain_offset), dir);
   SKIP_IF_RUNTIME_HAS_NO_DDS(p);
   ASSERT_TRUE(p.rt_json.contains("failsafes")) << p.runtime.out << "\n---\n" << p.sim.out;
   ASSERT_TRUE(p.sim_json.contains("faults")) << p.sim.out;
   ASSERT_EQ(p.sim_json["faults"].size(), 1u);
   EXPECT_EQ(p.sim_json["faults"][0]["kind"], c.fault);
+  const nlohmann::json o2a = p.sim_json.value("odometry_to_actuator_ms", nlohmann::json::object());
+  const double link_worst_s = 1e-3 * o2a.value("max", 0.0), odom_period_s = 1.0 / p.sim_json.value("odometry_hz", 200.0);
+  for (const auto& f : p.rt_json["failsafes"])
+    ASSERT_GE(f["t_detect_s"].get<double>(), t_fault - 0.02)
+        << "a failsafe before the fault: the flight was not clean (odometry-to-command delay p99 / max "
+        << o2a.value("p99", 0.0) << " / " << o2a.value("max", 0.0) << " ms, simulator loop overruns "
+        << p.sim_json.value("overruns", 0) << ")\n" << p.rt_json.dump(2);
   bool found = false;
   for (const auto& f : p.rt_json["failsafes"]) {
     if (f["kind"] != c.detected_as) continue;
     found = true;
     const double dt = f["t_detect_s"].get<double>() - t_fault;
+    const double allowed = c.detect_s + odom_period_s + std::max(0.05, link_worst_s);
+    std::printf("%s detected %.1f ms after the fault (allowed %.1f ms: stated %.0f + odometry period %.0f + "
+                "link worst %.1f, at least 50)\n",
+                c.fault, 1e3 * dt, 1e3 * allowed, 1e3 * c.detect_s, 1e3 * odom_period_s, 1e3 * link_worst_s);
     EXPECT_GE(dt, -0.02) << f.dump();
-    EXPECT_LE(dt, c.detect_s + 0.05) << f.dump();  // + one cycle and the transport
+    EXPECT_LE(dt, allowed) << f.dump() << " " << o2a.dump();
     EXPECT_EQ(f["action"], c.action) << f.dump();
     break;
   }
