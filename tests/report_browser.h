@@ -4,6 +4,8 @@
 // console.error calls, failed resource loads, in capture phase) and, at the load event, counts
 // the figures and their drawn SVG elements and every resource the page fetched, and prints it
 // as one console line that Chromium logs to stderr. The screenshot is kept as an artefact.
+#include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -16,7 +18,9 @@ inline const char* kChromium = "/usr/bin/chromium";
 struct BrowserCheck {
   bool ran = false;
   std::string why;       // when !ran
-  nlohmann::json probe;  // {figures, svgs, empty, errors[], resources, title}
+  // {figures, svgs, empty, min_font_px, font_px[] (per figure), overlaps[{figure, a, b}], errors[],
+  //  resources, title}
+  nlohmann::json probe;
   std::string log;       // Chromium's stderr
 };
 
@@ -33,7 +37,7 @@ window.addEventListener('error', function (e) {
   __fltErrors.push(Array.prototype.join.call(arguments, ' ')); ce.apply(console, arguments); }; })();
 window.addEventListener('load', function () {
   var figs = document.querySelectorAll('figure.plot');
-  var svgs = 0, empty = [];
+  var svgs = 0, empty = [], fonts = [], overlaps = [];
   figs.forEach(function (f, i) {
     var s = f.querySelector('svg');
     if (!s) { empty.push(i + 1); return; }
@@ -42,8 +46,28 @@ window.addEventListener('load', function () {
     var drawn = s.querySelectorAll('g[id*="gnuplot_plot_"] path, g[id*="gnuplot_plot_"] use, ' +
                                    'g[id*="gnuplot_plot_"] polygon, g[id*="gnuplot_plot_"] rect').length;
     if (box.width < 100 || box.height < 60 || drawn === 0) empty.push(i + 1);
+    // Readability: the smallest text as rendered (font size times the figure's scale on the
+    // page), and pairs of texts drawn over each other (an axis title on a tick label, ...).
+    var vb = s.viewBox && s.viewBox.baseVal && s.viewBox.baseVal.width ? s.viewBox.baseVal.width : box.width;
+    var scale = box.width / vb, minFont = 1e9, rects = [];
+    s.querySelectorAll('text').forEach(function (t) {
+      var txt = (t.textContent || '').trim();
+      if (!txt) return;
+      var r = t.getBoundingClientRect();
+      if (r.width < 1 || r.height < 1) return;
+      minFont = Math.min(minFont, parseFloat(getComputedStyle(t).fontSize) * scale);
+      rects.push({t: txt, l: r.left, r: r.right, top: r.top, b: r.bottom});
+    });
+    if (minFont < 1e9) fonts.push(Math.round(minFont * 10) / 10);
+    for (var a = 0; a < rects.length; a++)
+      for (var c = a + 1; c < rects.length; c++) {
+        var A = rects[a], B = rects[c];
+        var ox = Math.min(A.r, B.r) - Math.max(A.l, B.l), oy = Math.min(A.b, B.b) - Math.max(A.top, B.top);
+        if (ox > 2 && oy > 2) overlaps.push({figure: i + 1, a: A.t, b: B.t});
+      }
   });
   console.log('FLT_PROBE ' + JSON.stringify({figures: figs.length, svgs: svgs, empty: empty,
+      min_font_px: fonts.length ? Math.min.apply(null, fonts) : 0, font_px: fonts, overlaps: overlaps,
       errors: __fltErrors, resources: performance.getEntriesByType('resource').length, title: document.title}));
 });
 </script>)JS";
@@ -87,6 +111,15 @@ window.addEventListener('load', function () {
   }
   r.ran = true;
   return r;
+}
+
+// What a reader needs of every figure at the test's window width: text at least min_font_px
+// high as rendered (a figure shrunk to a thumbnail fails) and no text drawn over another.
+inline void ExpectReadable(const BrowserCheck& b, double min_font_px = 9.0) {
+  EXPECT_GE(b.probe.value("min_font_px", 0.0), min_font_px)
+      << "smallest text as rendered, per figure: " << b.probe.value("font_px", nlohmann::json()).dump();
+  EXPECT_TRUE(b.probe.value("overlaps", nlohmann::json::array()).empty())
+      << "texts drawn over each other: " << b.probe.value("overlaps", nlohmann::json()).dump();
 }
 
 // Where test artefacts (screenshots) are kept: <build dir>/test-artifacts.

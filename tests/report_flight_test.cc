@@ -151,13 +151,14 @@ TEST(ReportFlight, CommandLineReportRendersInABrowser) {
   EXPECT_NE(html.find("allocator defaults for"), std::string::npos) << "actuator limits drawn from the model";
   const std::string png = test::ArtifactDir() + "/flight-report.png";
   test::WriteFile(test::ArtifactDir() + "/flight-report.html", html);  // kept beside the screenshot
-  const auto b = test::RenderInChromium(out, png, 1280, 2400);
+  const auto b = test::RenderInChromium(out, png, 1300, 2400);
   ASSERT_TRUE(b.ran) << b.why;
   EXPECT_EQ(b.probe["figures"].get<int>(), 9) << b.probe.dump();
   EXPECT_EQ(b.probe["svgs"].get<int>(), 9) << b.probe.dump();
   EXPECT_TRUE(b.probe["empty"].empty()) << "figures without drawn data: " << b.probe["empty"].dump();
   EXPECT_TRUE(b.probe["errors"].empty()) << b.probe["errors"].dump();
   EXPECT_EQ(b.probe["resources"].get<int>(), 0) << "the page fetched something: it must be self-contained";
+  test::ExpectReadable(b);
   EXPECT_GT(std::filesystem::file_size(png), 20000u) << "screenshot " << png;
   // A missing log column that the report needs is an error of the command, with no output.
   test::WriteFile(tmp.file("bad.csv"), "t,x,y\n0,0,0\n0.01,0,0\n");

@@ -16,7 +16,7 @@ std::vector<double> ColOf(const Eigen::MatrixXd& m, int c) {
   return v;
 }
 
-Series Line(const std::string& title, const std::vector<double>& x, const std::vector<double>& y, const char* color, double w = 1.2) {
+Series TraceLine(const std::string& title, const std::vector<double>& x, const std::vector<double>& y, const char* color, double w = 1.2) {
   Series s;
   s.title = title;
   s.kind = Series::kLines;
@@ -60,39 +60,44 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
     Plot p;
     p.title = kAxis[a];
     p.xlabel = "t [s]";
-    p.ylabel = a < 3 ? "N" : "N m";
+    p.ylabel = std::string(kAxis[a]) + (a < 3 ? " residual [N]" : " residual [N m]");
     p.zero_line = true;
-    p.series.push_back(Line("nominal plant", d.before.t, ColOf(d.before.residual, a), kBlue));
-    p.series.push_back(Line("extended plant", d.after.t, ColOf(d.after.residual, a), kRed));
-    p.series.push_back(Line("L1 sigma", d.before.t, ColOf(d.before.sigma, a), kGreen, 1.0));
+    p.key = "";  // the caption names the colours; a key would cover the start of the traces
+    p.series.push_back(TraceLine("nominal plant", d.before.t, ColOf(d.before.residual, a), kBlue));
+    p.series.push_back(TraceLine("extended plant", d.after.t, ColOf(d.after.residual, a), kRed));
+    p.series.push_back(TraceLine("L1 sigma", d.before.t, ColOf(d.before.sigma, a), kGreen, 1.0));
     panels.push_back(p);
   }
   char band[160];
   std::snprintf(band, sizeof band, " Both wrenches through the same zero-phase low-pass, -3 dB at %.3g Hz (0: none).", d.before.smooth_hz);
-  page.Figure(PanelGrid(panels, 2, 1000, 260, ""), std::string("Measured minus predicted wrench per body axis, before (blue) and after (red) the extension; the logged L1 estimate in green.") + band);
+  page.Figure(PanelGrid(panels, 2, 1100, 280, ""),
+              std::string("Measured minus predicted wrench per body axis: with the nominal plant (blue), with the extended "
+                          "plant (red), and the logged L1 estimate (green).") + band);
   if (!d.findings.empty()) {
+    // One finding per row, as wide as the page: the reader compares the before and after clouds.
     page.Section("Residual against the named variable", "evidence");
-    page.BeginGrid();
     for (const auto& f : d.findings) {
       Plot p;
       p.title = f.axis + ": " + f.param;
       p.xlabel = f.engine.evidence_variable;
-      p.ylabel = f.axis;
+      const bool force = !f.axis.empty() && f.axis[0] == 'F';
+      p.ylabel = f.axis + (force ? " residual [N]" : " residual [N m]");
       p.zero_line = true;
+      p.key = "top right";
       Series b, a;
-      b.title = "before";
+      b.title = "nominal plant";
       b.x = f.engine.evidence_x;
       b.y = f.engine.evidence_before;
       b.color = kBlue;
-      b.width = 0.4;
+      b.width = 0.6;
       a = b;
-      a.title = "after";
+      a.title = "extended plant";
       a.y = f.engine.evidence_after;
       a.color = kRed;
       p.series = {b, a};
-      page.Figure(SinglePlot(p, 560, 380), f.law + " (fit rows)");
+      page.Figure(SinglePlot(p, 1100, 420), f.axis + " residual against " + f.engine.evidence_variable + ", the variable of " +
+                                                f.law + ", before and after the extension (fit rows).");
     }
-    page.EndGrid();
   }
   if (again) {
     page.Section("Flown again", "again");
@@ -109,13 +114,13 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
     z.ylabel = "z [m]";
     x.title = "x";
     x.ylabel = "x [m]";
-    z.series = {Line("measured", again->t, again->z_measured, kInk, 1.6), Line("nominal plant", again->t, again->z_before, kBlue),
-                Line("extended plant", again->t, again->z_after, kRed)};
-    x.series = {Line("measured", again->t, again->x_measured, kInk, 1.6), Line("nominal plant", again->t, again->x_before, kBlue),
-                Line("extended plant", again->t, again->x_after, kRed)};
-    page.BeginGrid();
-    page.Figure(SinglePlot(z, 560, 380), "Measured against simulated altitude");
-    page.Figure(SinglePlot(x, 560, 380), "Measured against simulated x");
+    z.series = {TraceLine("measured", again->t, again->z_measured, kInk, 1.6), TraceLine("nominal plant", again->t, again->z_before, kBlue),
+                TraceLine("extended plant", again->t, again->z_after, kRed)};
+    x.series = {TraceLine("measured", again->t, again->x_measured, kInk, 1.6), TraceLine("nominal plant", again->t, again->x_before, kBlue),
+                TraceLine("extended plant", again->t, again->x_after, kRed)};
+    page.BeginGrid(560);
+    page.Figure(SinglePlot(z, 600, 400), "Measured against simulated altitude");
+    page.Figure(SinglePlot(x, 600, 400), "Measured against simulated x");
     page.EndGrid();
   }
   if (!d.notes.empty()) {

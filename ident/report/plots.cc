@@ -175,14 +175,19 @@ GnuplotFigure PanelGrid(const std::vector<Plot>& panels, int cols, int width_px,
   GnuplotFigure f;
   cols = std::max(1, cols);
   const int rows = std::max(1, int((panels.size() + size_t(cols) - 1) / size_t(cols)));
+  // Panel titles sit above their panels, in the space between the rows: room for them there
+  // (else a title is drawn over the x-axis label of the panel above) and above the first row.
+  bool titled = false;
+  for (const Plot& p : panels) titled |= !p.title.empty();
+  const int title_row_px = titled ? 26 : 0;
   f.width_px = width_px;
-  f.height_px = rows * row_px + (title.empty() ? 0 : 30);
+  f.height_px = rows * row_px + (title.empty() ? 0 : 30) + title_row_px;
   for (size_t i = 0; i < panels.size(); ++i) f.script += Blocks(panels[i], "p" + std::to_string(i));
   // Margins and spacing in pixels (room for tick labels and axis labels), as screen fractions.
-  const double W = f.width_px, H = f.height_px, top_px = title.empty() ? 12 : 40;
+  const double W = f.width_px, H = f.height_px, top_px = (title.empty() ? 12 : 40) + title_row_px;
   char lay[256];
   std::snprintf(lay, sizeof lay, " margins %.4f,%.4f,%.4f,%.4f spacing %.4f,%.4f\n", 72 / W, 1 - 14 / W, 48 / H,
-                1 - top_px / H, 78 / W, 62 / H);
+                1 - top_px / H, 78 / W, (62 + title_row_px) / H);
   f.script += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + " rowsfirst";
   if (!title.empty()) f.script += " title " + GpQuote(title) + " font ',13'";
   f.script += lay;
