@@ -1,16 +1,11 @@
 #!/usr/bin/env bash
-# Sets up, builds with AddressSanitizer + UndefinedBehaviorSanitizer (build-test/) and runs
-# the whole test suite with CTest.
+# Sets up, builds the Release tree build/ (the one ./scripts/run-example.sh makes, tests in the
+# same tree) and runs the whole test suite with CTest. Arguments go to ctest (e.g. -R sitl_).
+# In this optimised build the SITL end-to-end comparisons with the in-process run are asserted.
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer: scripts/test-sanitizers.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-# -O1 -g1: what the sanitizers' own documentation recommends (line tables suffice for their stack
-# traces); it compiles several times faster than -O2 -g (the Ceres-heavy files most).
-cmake -S . -B build-test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
-  -DFLOAT_SANITIZE=ON -DFLOAT_BENCH=OFF >/dev/null
-cmake --build build-test -j"$(nproc)"
-# new_delete_type_mismatch=0: Fast-DDS 2.9 (Debian's libfastrtps) deletes its RTPSWriter through
-# a base of another size inside the library; everything else of ASan stays on.
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:new_delete_type_mismatch=0"
-export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-ctest --test-dir build-test --output-on-failure -j"$(nproc)" "$@"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DFLOAT_TESTS=ON -DFLOAT_BENCH=ON >/dev/null
+cmake --build build -j"$(nproc)"
+ctest --test-dir build --output-on-failure -j"$(nproc)" "$@"

@@ -1,4 +1,4 @@
-// The plant variants of the paper's own flights (README "The plant file and diagnose-flight"):
+// The plant variants of the paper's own flights (docs/simulator.md, docs/validation.md):
 // data/plant-suckdown.json, data/plant-payload-downwash.json, data/plant-pitch-inflow.json each
 // fly their scenario (the short variant, as the other simulator tests) and give the paper's
 // sign where the nominal plant does not; and the plant file key the payload variant needs

@@ -33,7 +33,7 @@ What it does, in order (vehicle.json "failsafe" sets every time and threshold):
   3. flies the reference at control_rate_hz on absolute-time sleeps; t = 0 of the reference is
      the first cycle after arming. At its end: controlled descent to land_z_m, motors off,
      disarm (end_action "motors-off" stops at once).
-  4. failsafes (README "Failsafes"): stale odometry, NaN/out-of-range state, allocator failure
+  4. failsafes (docs/runtime.md "Failsafes"): stale odometry, NaN/out-of-range state, allocator failure
      or overrun (linear allocator, then controlled descent), link loss, geofence, operator stop
      (Ctrl-C / SIGTERM: the configured action, default a controlled descent; a second signal
      stops the motors at once). The log is closed in every case.

@@ -43,7 +43,7 @@ void AddFlightSetupOptions(CLI::App* c, FlightSetupArgs* a) {
                  "simulated truth; the scenario's world (table, payload, mismatch) applies on top, except that "
                  "the plant's payload_mount, when it has one, places the payload. Variants of the paper's "
                  "flights: data/plant-suckdown.json, data/plant-payload-downwash.json, data/plant-pitch-inflow.json "
-                 "(README)");
+                 "(docs/simulator.md)");
   c->add_option("--seed", a->seed, "noise seed (same seed -> same log)")->capture_default_str();
   c->add_option("--backend", a->backend, "nonlinear allocator backend: fast | ipopt")->capture_default_str();
   c->add_flag("--short", a->short_run, "shortened scenario variants (as the tests fly them)");

@@ -56,7 +56,7 @@ int Sitl(const SitlArgs& a) {
   // float-sim run's estimator latency is the whole delay from the truth to the controller's
   // state. In SITL part of it is real: the sample's mean age when the runtime's unsynchronised
   // cycle picks it up (half the odometry period) and the loopback transport (~0.5 ms, measured:
-  // README). The simulated part is the rest, so that both flights see the same mean delay.
+  // docs/validation.md). The simulated part is the rest, so that both flights see the same mean delay.
   o.estimator.latency_s = a.latency_ms >= 0 ? a.latency_ms * 1e-3
                                             : std::max(0.0, o.estimator.latency_s - 0.5 / a.odometry_hz - 0.0005);
   o.controller = a.controller;
@@ -90,7 +90,7 @@ void AddSitl(CLI::App& app, int* status) {
       "Play PX4 and the vehicle over DDS for a runtime in another process (software in the loop).\n"
       "  float-sim sitl 8-shape --domain 17 --json sitl.json &\n"
       "  float-runtime --model model.json --params vehicle.json --reference 8-shape --domain 17 ...\n"
-      "Speaks PX4's uXRCE-DDS topics (rt/fmu/in/*, rt/fmu/out/*; README 'PX4 link') on 127.0.0.1\n"
+      "Speaks PX4's uXRCE-DDS topics (rt/fmu/in/*, rt/fmu/out/*; docs/px4.md) on 127.0.0.1\n"
       "only. Answers the offboard handshake like PX4 (offboard_control_mode > 2 Hz, mode 176/1/6,\n"
       "arm 400/1), holds the vehicle at the scenario's start until the first actuator command in\n"
       "offboard (t = 0), then flies the truth plant in real time. Exits when the scenario ends;\n"
