@@ -33,7 +33,7 @@ What it does, in order (vehicle.json "failsafe" sets every time and threshold):
   3. flies the reference at control_rate_hz on absolute-time sleeps; t = 0 of the reference is
      the first cycle after arming. At its end: controlled descent to land_z_m, motors off,
      disarm (end_action "motors-off" stops at once).
-  4. failsafes (docs/runtime.md): stale odometry, NaN/out-of-range state, allocator failure
+  4. failsafes (docs/runtime.md "Failsafes"): stale odometry, NaN/out-of-range state, allocator failure
      or overrun (linear allocator, then controlled descent), link loss, geofence, operator stop
      (Ctrl-C / SIGTERM: the configured action, default a controlled descent; a second signal
      stops the motors at once), and the flight stack's own decisions: PX4 disarming by itself
@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
                  "vehicle_status = v1.15, vehicle_status_v1 = v1.16) | 1.15 | 1.16")
       ->capture_default_str();
   app.add_option("--cycle", cycle,
-                 "what starts a control cycle: odometry (each new sample, at most one per half period, "
+                 "what starts a control cycle: odometry (each new sample, at most one per quarter period, "
                  "the fixed clock as a watchdog at 1.5 periods) | clock (fixed rate, unsynchronised with "
                  "the odometry); links that cannot signal a sample (--link sim) run on the clock")
       ->capture_default_str()

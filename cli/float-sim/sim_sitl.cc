@@ -95,7 +95,7 @@ void AddSitl(CLI::App& app, int* status) {
       "Play PX4 and the vehicle over DDS for a runtime in another process (software in the loop).\n"
       "  float-sim sitl 8-shape --domain 17 --json sitl.json &\n"
       "  float-runtime --model model.json --params vehicle.json --reference 8-shape --domain 17 ...\n"
-      "Speaks PX4's uXRCE-DDS topics (rt/fmu/in/*, rt/fmu/out/*; README 'PX4 link') on 127.0.0.1\n"
+      "Speaks PX4's uXRCE-DDS topics (rt/fmu/in/*, rt/fmu/out/*; docs/px4.md) on 127.0.0.1\n"
       "only. Answers the offboard handshake like PX4 (offboard_control_mode > 2 Hz, mode 176/1/6,\n"
       "arm 400/1), holds the vehicle at the scenario's start until the first actuator command in\n"
       "offboard (t = 0), then flies the truth plant in real time. Exits when the scenario ends;\n"
