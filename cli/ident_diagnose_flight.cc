@@ -137,6 +137,16 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       plant.params.aero.z_upper_m = model.z_upper_m;  // as float-sim flies it
       plant.params.aero.z_lower_m = model.z_lower_m;
     }
+    if (airframe) {  // the ground is no plant key: the rows in the air only
+      std::string note;
+      CsvTable air;
+      if (!diagnose::InAirSegment(log, plant.params, &air, &note)) {
+        *status = Fail(c, a->log + ": " + note);
+        return;
+      }
+      if (!note.empty()) std::printf("diagnosed: %s\n", note.c_str());
+      log = std::move(air);
+    }
     diagnose::FlightDiagnosis d;
     if (!diagnose::DiagnoseFlight(log, plant.params, a->opt, &d, &err)) {
       *status = Fail(c, err);

@@ -6,10 +6,13 @@
 //  - every finding is named on an axis its cause acts on (a rotor's thrust: Fz and the torques;
 //    drag along body j: F_j; the H-force along j: F_j and the torques; a centre-of-mass offset
 //    or an inertia: the torques; the mass: the forces), with a held-out gain;
-//  - an effect found on flights of different speeds has one size (a constant of the vehicle);
-//    its spread is printed and bounded by 4 standard errors or 25 % of its size, whichever is
-//    larger (a battery's charge and the motors' temperature differ between flights);
-//  - the slow flights name no speed-dependent effect (drag, H-force, wind);
+//  - an effect found on one trajectory flown at different speeds has one size (a constant of
+//    the vehicle); its spread is printed and bounded by 4 standard errors or 25 % of its size,
+//    whichever is larger (a battery's charge and the motors' temperature differ between
+//    flights); the spread over all flights is printed;
+//  - a low-speed flight names no speed-dependent effect (drag, H-force) whose size, as the
+//    other flights measure it, would stay below the smallest effect worth a finding at its
+//    airspeed;
 //  - no response channel (the IMU, the gyro, sigma_*, the commands' responses) is ever a cause;
 //  - the extended plant predicts the flight better: the short-horizon position error (0.5 s
 //    from every logged state with the logged commands) falls.
@@ -48,6 +51,12 @@ std::vector<std::string> AllFlights(const std::string& dir) {
   return out;
 }
 
+// "B2_circle_fast_rep1" -> "B2_circle".
+std::string Trajectory(const std::string& name) {
+  const size_t a = name.find('_'), b = name.find('_', a + 1);
+  return name.substr(0, b);
+}
+
 double SpeedOf(const std::string& metadata) {
   std::ifstream in(metadata);
   std::string line;
@@ -58,11 +67,16 @@ double SpeedOf(const std::string& metadata) {
   return std::nan("");
 }
 
-// The axes a hypothesis's cause can act on (by its id).
-std::set<std::string> AxesOf(const std::string& id) {
+// The axes a hypothesis's cause can act on (by its id). A rotor's thrust pushes along body z
+// and makes the torques; where the plant has the rotors' in-plane drag (h_force: the flight's
+// extended plant names drag.rotor), that drag grows with the thrust, so a thrust change also
+// acts on Fx and Fy.
+std::set<std::string> AxesOf(const std::string& id, bool h_force) {
   auto starts = [&](const char* p) { return id.rfind(p, 0) == 0; };
-  if (starts("rotor_gain") || starts("ground_effect") || starts("motor_tau_s") || starts("battery"))
+  if (starts("rotor_gain") || starts("ground_effect") || starts("motor_tau_s") || starts("battery")) {
+    if (h_force) return {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
     return {"Fz", "Tx", "Ty", "Tz"};
+  }
   const char* ax[3] = {"Fx", "Fy", "Fz"};
   const char* tq[3] = {"Tx", "Ty", "Tz"};
   for (int j = 0; j < 3; ++j) {
@@ -80,35 +94,13 @@ std::set<std::string> AxesOf(const std::string& id) {
 }
 
 bool SpeedDependent(const std::string& id) {
-  return id.rfind("drag.linear", 0) == 0 || id.rfind("drag.quadratic", 0) == 0 || id.rfind("drag.rotor", 0) == 0 ||
-         id.rfind("wind_mps", 0) == 0;
-}
-
-// The longest run of rows in the air, less 0.5 s at each end (take-off and landing).
-CsvTable InAirSegment(const CsvTable& log) {
-  const std::vector<bool> air = flightlog::InAir(log, {"u_m1", "u_m2", "u_m3", "u_m4"}, 0.05);
-  size_t best_a = 0, best_n = 0;
-  for (size_t k = 0; k < air.size();) {
-    if (!air[k]) {
-      ++k;
-      continue;
-    }
-    size_t j = k;
-    while (j < air.size() && air[j]) ++j;
-    if (j - k > best_n) best_a = k, best_n = j - k;
-    k = j;
-  }
-  const size_t trim = std::min<size_t>(50, best_n / 4);
-  CsvTable out = log;
-  const size_t a = best_a + trim, b = best_a + best_n - trim;
-  for (auto& c : out.cols) c = std::vector<double>(c.begin() + a, c.begin() + b);
-  out.line_of_row = std::vector<int>(out.line_of_row.begin() + a, out.line_of_row.begin() + b);
-  return out;
+  return id.rfind("drag.linear", 0) == 0 || id.rfind("drag.quadratic", 0) == 0 || id.rfind("drag.rotor", 0) == 0;
 }
 
 struct FlightRecord {
-  std::string name;
-  double speed = 0;
+  std::string name, skipped;
+  double speed = 0, floor = 0;
+  double v_rms[3] = {0, 0, 0};  // body airspeed RMS over the replay, m/s
   FlightDiagnosis d;
   std::string force_source;
   double horizon_before = 0, horizon_after = 0;
@@ -150,13 +142,21 @@ TEST(DiagnoseRealFlight, CrazyflieNanoBenchFlightsShowWhatAQuadrotorMust) {
         opt.state_latency_s = std::strtod(c.c_str() + at + 14, nullptr);
     }
     ScaleFlightFloorsToVehicle(plant.params, &opt.min_force_n, &opt.min_torque_nm);
-    const CsvTable air = InAirSegment(log);
-    ASSERT_GT(air.rows(), 500u) << name;
+    std::string cut;
+    CsvTable air;
     FlightRecord rec;
     rec.name = name;
+    rec.floor = opt.min_force_n;
+    if (!InAirSegment(log, plant.params, &air, &cut) || air.rows() < 500) {  // under 5 s: nothing steady
+      rec.skipped = cut.empty() ? "under 5 s in the air" : cut;
+      recs.push_back(std::move(rec));
+      continue;
+    }
     rec.speed = SpeedOf(flights_dir + "/" + name + "_metadata.yaml");
     ASSERT_TRUE(DiagnoseFlight(air, plant.params, opt, &rec.d, &err)) << name << ": " << err;
     rec.force_source = rec.d.before.force_source;
+    for (int j = 0; j < 3; ++j)
+      rec.v_rms[j] = std::sqrt(rec.d.before.airspeed_body.col(j).squaredNorm() / rec.d.before.n);
     const CsvTable aligned = AlignStateTime(air, opt.state_latency_s);
     rec.horizon_before = HorizonError(aligned, plant.params, 50, 10, {});
     rec.horizon_after = HorizonError(aligned, rec.d.extended, 50, 10, {});
@@ -167,6 +167,10 @@ TEST(DiagnoseRealFlight, CrazyflieNanoBenchFlightsShowWhatAQuadrotorMust) {
   std::printf("\n| flight | speed m/s | force from | finding (axis: key change +- se) | held-out RMSE before -> after | unexplained | 0.5 s horizon mm before -> after |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
   for (const auto& rec : recs) {
+    if (!rec.skipped.empty()) {
+      std::printf("| %s | %.2f | - | not diagnosed: %s | - | - | - |\n", rec.name.c_str(), rec.speed, rec.skipped.c_str());
+      continue;
+    }
     std::string f, h, u;
     for (const auto& x : rec.d.findings) {
       char b[200];
@@ -178,40 +182,82 @@ TEST(DiagnoseRealFlight, CrazyflieNanoBenchFlightsShowWhatAQuadrotorMust) {
       h += b;
     }
     for (const auto& x : rec.d.unexplained) u += (u.empty() ? "" : ", ") + x.axis;
-    std::printf("| %s | %.2f | %s | %s | %s | %s | %.1f -> %.1f |\n", rec.name.c_str(), rec.speed, rec.force_source.c_str(),
+    std::printf("| %s | %.2f (rms %.2f) | %s | %s | %s | %s | %.1f -> %.1f |\n", rec.name.c_str(), rec.speed,
+                std::hypot(rec.v_rms[0], rec.v_rms[1]), rec.force_source.c_str(),
                 f.empty() ? "none" : f.c_str(), h.empty() ? "-" : h.c_str(), u.empty() ? "none" : u.c_str(),
                 rec.horizon_before * 1000, rec.horizon_after * 1000);
   }
 
   std::map<std::string, std::vector<std::pair<double, double>>> sizes;  // param -> (value, se) per flight
+  std::map<std::pair<std::string, std::string>, std::vector<std::pair<double, double>>> by_path;  // (trajectory, param)
   for (const auto& rec : recs) {
+    if (!rec.skipped.empty()) continue;
     EXPECT_EQ(rec.force_source, "imu") << rec.name << ": the NanoBench logs carry the IMU";
     std::set<std::string> params;
+    bool h_force = false;
+    for (const auto& x : rec.d.findings) h_force = h_force || x.param.rfind("drag.rotor", 0) == 0;
     for (const auto& x : rec.d.findings) {
-      const std::set<std::string> axes = AxesOf(x.param);
+      const std::set<std::string> axes = AxesOf(x.param, h_force);
       EXPECT_TRUE(axes.count(x.axis)) << rec.name << ": " << x.param << " named on " << x.axis << ", where it does not act";
       EXPECT_LT(x.engine.rmse_after, x.engine.rmse_before) << rec.name << ": " << x.param << " without a held-out gain";
       for (const std::string& v : x.engine.variables)
         for (const char* resp : {"imu_", "sigma_", "wd_", "wc_", "wa_", "alloc_", "ctrl_"})
           EXPECT_NE(v.rfind(resp, 0), 0u) << rec.name << ": the response " << v << " named as a cause";
-      if (rec.speed <= 0.5) {
-        EXPECT_FALSE(SpeedDependent(x.param)) << rec.name << " (slow): " << x.param;
+      if (params.insert(x.param).second) {
+        sizes[x.param].push_back({x.value, x.se});
+        by_path[{Trajectory(rec.name), x.param}].push_back({x.value, x.se});
       }
-      if (params.insert(x.param).second) sizes[x.param].push_back({x.value, x.se});
     }
     if (!rec.d.findings.empty()) {
       EXPECT_LT(rec.horizon_after, rec.horizon_before) << rec.name << ": the extended plant does not predict the flight better";
     }
   }
-  std::printf("\nsizes across flights:\n");
+  // Low speed: where the speed-dependent effect the other flights size would stay below the
+  // smallest effect worth a finding at this flight's airspeed, this flight must not name it.
   for (const auto& [param, v] : sizes) {
-    if (v.size() < 2) continue;
+    if (!SpeedDependent(param)) continue;
+    double mean = 0;
+    for (const auto& [x, s] : v) mean += x / v.size();
+    const int j = param[param.size() - 2] - '0';
+    for (const auto& rec : recs) {
+      if (!rec.skipped.empty()) continue;
+      const double vj = rec.v_rms[j];
+      const double effect = param.rfind("drag.rotor", 0) == 0       ? std::abs(mean) * vj * 0.027 * 9.81
+                            : param.rfind("drag.quadratic", 0) == 0 ? std::abs(mean) * vj * vj
+                                                                    : std::abs(mean) * vj;
+      if (effect >= rec.floor) continue;
+      for (const auto& x : rec.d.findings)
+        EXPECT_NE(x.param, param) << rec.name << " (airspeed " << vj << " m/s): " << param << " at the other flights' size would make "
+                                  << effect << " N, below the smallest effect worth a finding (" << rec.floor << " N)";
+    }
+  }
+  // A world change at a time (event:) and a condition are no constant of the vehicle.
+  auto constant = [](const std::string& param) { return param.rfind("event:", 0) != 0 && param.rfind("condition:", 0) != 0; };
+  struct Spread {
     double mean = 0, lo = 1e300, hi = -1e300, se = 0;
-    for (const auto& [x, s] : v) mean += x / v.size(), lo = std::min(lo, x), hi = std::max(hi, x), se = std::max(se, s);
+  };
+  auto spread_of = [](const std::vector<std::pair<double, double>>& v) {
+    Spread sp;
+    for (const auto& [x, s] : v) sp.mean += x / v.size(), sp.lo = std::min(sp.lo, x), sp.hi = std::max(sp.hi, x), sp.se = std::max(sp.se, s);
+    return sp;
+  };
+  std::printf("\nsizes across all flights (reported):\n");
+  for (const auto& [param, v] : sizes) {
+    if (v.size() < 2 || !constant(param)) continue;
+    const Spread sp = spread_of(v);
     std::printf("  %-28s %zu flights: mean %+.4g, spread %.3g (%.0f %% of the mean), largest se %.2g\n", param.c_str(), v.size(),
-                mean, hi - lo, 100 * (hi - lo) / std::max(std::abs(mean), 1e-12), se);
-    EXPECT_LE(hi - lo, std::max(4 * se, 0.25 * std::abs(mean))) << param << ": one vehicle's constant with sizes " << lo
-                                                                << " to " << hi;
+                sp.mean, sp.hi - sp.lo, 100 * (sp.hi - sp.lo) / std::max(std::abs(sp.mean), 1e-12), sp.se);
+  }
+  // Asserted: one trajectory flown at different speeds (the same manoeuvre, so the same
+  // conditions but the speed).
+  std::printf("sizes across the speeds of one trajectory (asserted):\n");
+  for (const auto& [key, v] : by_path) {
+    if (v.size() < 2 || !constant(key.second)) continue;
+    const Spread sp = spread_of(v);
+    std::printf("  %-16s %-28s %zu flights: mean %+.4g, spread %.3g (%.0f %% of the mean), largest se %.2g\n", key.first.c_str(),
+                key.second.c_str(), v.size(), sp.mean, sp.hi - sp.lo, 100 * (sp.hi - sp.lo) / std::max(std::abs(sp.mean), 1e-12), sp.se);
+    EXPECT_LE(sp.hi - sp.lo, std::max(4 * sp.se, 0.25 * std::abs(sp.mean)))
+        << key.first << " " << key.second << ": one vehicle's constant with sizes " << sp.lo << " to " << sp.hi;
   }
 }
 

@@ -440,6 +440,22 @@ bool ActuatorKeyFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* 
     h.nominal = p.battery.thrust_exponent;
     h.x = ColOf(ctx.replay.vbat);
     h.apply = [](sim::PlantParams* q, double c) { q->battery.thrust_exponent += c; };
+    if (p.airframe && !ctx.replay.vbat.empty()) {
+      // Another airframe: the exponent with the rotors' gain that keeps the flight's mean thrust,
+      // rotor_gain x (V_start / V_mean)^c: a battery that sags through the flight moves the mean
+      // thrust by (V_mean / V_start)^c too, which a constant rotor gain would otherwise have to
+      // take back, and the two would be sized against each other.
+      double vm = 0;
+      for (double v : ctx.replay.vbat) vm += v / ctx.replay.vbat.size();
+      const double ratio = vm > 0 ? ctx.replay.vbat.front() / vm : 1.0;
+      h.law += ", the flight's mean thrust kept: rotor_gain x (V_start / V_mean)^c";
+      h.keys = {"battery", "rotor_gain"};
+      h.apply = [ratio](sim::PlantParams* q, double c) {
+        q->battery.thrust_exponent += c;
+        for (size_t i = 0; i < q->rotors.size(); ++i)
+          if (q->airframe->rotors[i].thrust.vbat_var < 0) q->rotors[i].gain *= std::pow(ratio, c);
+      };
+    }
     if (!ReplaySecant(ctx, h.apply, 0.5, &h.S, error)) return false;
     h.smoothed = true;
     h.nonlinear = true;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "ident/flightlog/flight_import.h"
 #include "sim/flight/rigid_body.h"
 
 namespace flt::diagnose {
@@ -358,6 +359,54 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   SmoothRows(&r.measured, r.t, smooth_hz);
   SmoothRows(&r.predicted, r.t, smooth_hz);
   r.residual = r.measured - r.predicted;
+  return true;
+}
+
+bool InAirSegment(const CsvTable& log, const sim::PlantParams& p, CsvTable* out, std::string* note) {
+  note->clear();
+  *out = log;
+  if (!p.airframe) return true;
+  std::vector<std::string> rotors;
+  for (const auto& r : p.airframe->rotors) rotors.push_back("u_" + r.command);
+  for (const auto& c : rotors)
+    if (log.find(c) < 0) return true;  // the replay names what is missing
+  // A log whose rotors never stop starts in the air (a simulator's, one cut already): whole.
+  bool stops = false;
+  for (size_t k = 0; k < log.rows() && !stops; ++k)
+    for (const auto& c : rotors) stops = stops || log.cols[log.find(c)][k] < 0.05;
+  if (!stops) return true;
+  const std::vector<bool> air = flightlog::InAir(log, rotors, 0.05);
+  size_t best_a = 0, best_n = 0;
+  for (size_t k = 0; k < air.size();) {
+    if (!air[k]) {
+      ++k;
+      continue;
+    }
+    size_t j = k;
+    while (j < air.size() && air[j]) ++j;
+    if (j - k > best_n) best_a = k, best_n = j - k;
+    k = j;
+  }
+  const int ti = log.find("t");
+  size_t a = best_a, b = best_a + best_n;
+  if (ti >= 0 && best_n > 0) {
+    const std::vector<double>& t = log.cols[ti];
+    while (a < b && t[a] < t[best_a] + 0.5) ++a;
+    while (b > a && t[b - 1] > t[best_a + best_n - 1] - 0.5) --b;
+  }
+  if (b < a + 20) {
+    *note = "only " + std::to_string(best_n) + " rows in the air (every rotor above 5 % and 0.1 m above the start), " +
+            std::to_string(b - a) + " without take-off and landing: nothing to replay";
+    return false;
+  }
+  for (auto& c : out->cols) c = std::vector<double>(c.begin() + a, c.begin() + b);
+  out->line_of_row = std::vector<int>(log.line_of_row.begin() + a, log.line_of_row.begin() + b);
+  if (a > 0 || b < log.rows()) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "rows %zu-%zu of %zu (t %.2f-%.2f s): the longest run in the air, 0.5 s off each end", a + 1, b,
+                  log.rows(), ti >= 0 ? log.cols[ti][a] : 0.0, ti >= 0 ? log.cols[ti][b - 1] : 0.0);
+    *note = buf;
+  }
   return true;
 }
 

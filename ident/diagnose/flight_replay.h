@@ -81,6 +81,13 @@ bool CheckFlightLog(const CsvTable& log, std::string* error);
 bool ReplayFlight(const CsvTable& log, const sim::PlantParams& plant, FlightReplay* out, std::string* error,
                   double smooth_hz = 0);
 
+// An airframe's flight log cut to what a replay can explain: where a rotor stops in it, the
+// longest run of rows in the air (every rotor's command above 5 % and, where the log has z,
+// 0.1 m above where it stood: flightlog::InAir), less 0.5 s at each end (take-off and landing:
+// the ground pushes back, which no plant key models); a log whose rotors never stop is whole. *note says what was kept. False (and *note why) when fewer than 20
+// such rows remain. The FLOAT's logs (no airframe) are kept whole.
+bool InAirSegment(const CsvTable& log, const sim::PlantParams& plant, CsvTable* out, std::string* note);
+
 // The smallest effects worth a finding (diagnose-flight's defaults, 0.05 N and 0.004 N*m, set
 // for the 1.85 kg FLOAT) scaled to an airframe plant: force by its mass, torque by its mass
 // times its largest rotor arm (the FLOAT's lever: 0.105 m). The FLOAT's are unchanged.

@@ -331,11 +331,21 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   }
   CauseFit M = single[0];
   // More causes only where they beat the chosen ones by more than the noise can give.
-  for (int round = 0; round < 2; ++round) {
+  for (int round = 0; round < 4; ++round) {
     CauseFit best_more;
     double e_best = 0;
     int tried = 0;
-    for (const CauseFit& s : single) {
+    // The additions in the order of what each explains of the chosen causes' residual (not of
+    // the nominal one, where a large first effect ranks its own look-alikes first).
+    std::vector<std::pair<double, size_t>> order;
+    for (size_t i = 0; i < single.size(); ++i) {
+      double g = 0;
+      LinearSize(ps[single[i].hyp[0]], M.e, rows, &g);
+      order.push_back({-g, i});
+    }
+    std::stable_sort(order.begin(), order.end());
+    for (const auto& [neg_gain, si] : order) {
+      const CauseFit& s = single[si];
       const int h = s.hyp[0];
       bool same = false;
       for (int c : M.hyp) same |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
