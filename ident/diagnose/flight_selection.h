@@ -30,8 +30,9 @@ std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const
 // when an axis rules it out or its size sits at its physical bound); the best on the held-out
 // blocks named when it beats the nominal plant by more than the noise can give (evidence in
 // effectively independent samples: the weighted sum of squares over dof_rows) and by an effect
-// worth a finding; a second (third) cause only where the combination, sized together, beats the
-// chosen ones in the same way. Writes d->findings (one per axis the cause shows on), alternatives
+// worth a finding; up to four more causes, each only where the combination, sized together,
+// beats the chosen ones in the same way (the additions tried in the order of what each explains
+// of the chosen causes' residual). Writes d->findings (one per axis the cause shows on), alternatives
 // as good as a cause (ambiguous), d->extended, and notes; `chosen` is the final fit.
 bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
                   const std::vector<int>& candidates, const FlightDiagnoseOptions& opt, FlightDiagnosis* d, CauseFit* chosen,
