@@ -30,8 +30,9 @@
 // Channel roles: only conditions (heights, airspeed, rates, time, voltage, commands as inputs
 // of the plant) enter hypotheses; responses (sigma_*, wd_*, wc_*, wa_*, status, solve time, and
 // any channel a "# roles:" comment marks as a response) are never causes.
-// Rows: the flight in 1 s blocks, even blocks fit, odd blocks held out (every condition of the
-// flight appears in both; rows within the low-pass kernel of a block edge in neither). No
+// Rows: the flight in 1 s blocks, half of them held out in the Thue-Morse order (blocks 1, 2, 4,
+// 7, 8, 11, ...: no period, so a manoeuvre repeated every 2 or 4 s appears in both halves; rows
+// within the low-pass kernel of a block edge in neither). No
 // finding has an intercept to hide behind: the base is empty.
 #include <nlohmann/json.hpp>
 #include <string>
@@ -46,7 +47,7 @@ struct FlightDiagnoseOptions {
   Options engine;               // engine.alpha bounds false findings over the whole flight
   double min_force_n = 0.05;    // smallest effect (RMS) worth a finding on a force axis
   double min_torque_nm = 0.004; // on a torque axis
-  double block_s = 1.0;         // held-out blocks
+  double block_s = 1.0;         // held-out blocks (a flight shorter than 8 of them: at least 8, of at least 0.5 s)
   double warmup_s = 0.3;        // first intervals left out: the replay's actuators start from the first command
   int horizon_rows = 20;        // short-horizon prediction (0.2 s at 100 Hz)
   // The bandwidth of the wrench comparison (flight_replay.h): measured and predicted wrench
