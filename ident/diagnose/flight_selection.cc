@@ -141,6 +141,10 @@ namespace {
 
 // Linear singles sized on the replay after the screen: the best this many.
 constexpr size_t kResized = 4;
+// Causes whose weighted sensitivities correlate more than this are not combined.
+constexpr double kCollinear = 0.95;
+// A size within this many standard errors of no change is no cause.
+constexpr double kSignificant = 3.0;
 // A candidate whose linear fit changes no axis by this fraction of an effect worth a finding is
 // not sized on the replay (a lag far from the plant's can be larger than its secant says).
 constexpr double kNear = 0.3;
@@ -192,14 +196,27 @@ double Evidence(const CauseFit& from, const CauseFit& to, const FlightRows& rows
 }
 
 // The weighted six-axis linear size of P on the fitted rows against the residual y, and its gain.
-double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
+double LinearSizeOf(const Eigen::MatrixXd& S, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
   double num = 0, den = 0;
   for (int a = 0; a < 6; ++a) {
     const double w = 1.0 / (rows.scale[a] * rows.scale[a]);
-    for (int k : rows.train) num += w * P.S(k, a) * y(k, a), den += w * P.S(k, a) * P.S(k, a);
+    for (int k : rows.train) num += w * S(k, a) * y(k, a), den += w * S(k, a) * S(k, a);
   }
   *gain = den > 0 ? num * num / den : 0.0;
   return den > 0 ? num / den : 0.0;
+}
+
+// The same with the better of a hypothesis's secants (*S: the one used).
+double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain,
+                  const Eigen::MatrixXd** S = nullptr) {
+  double c = LinearSizeOf(P.S, y, rows, gain), g2 = 0;
+  if (S) *S = &P.S;
+  if (P.S_large.size() == 0) return c;
+  const double c2 = LinearSizeOf(P.S_large, y, rows, &g2);
+  if (g2 <= *gain) return c;
+  *gain = g2;
+  if (S) *S = &P.S_large;
+  return c2;
 }
 
 std::string Names(const std::vector<FlightHypothesis>& ps, const std::vector<int>& hyp) {
@@ -261,6 +278,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
                          P.bound + "): not this cause");
       return false;
     }
+    if (std::abs(f.size[0]) < kSignificant * f.se[0]) return false;  // no change, within its standard error
     for (int a = 0; a < 6; ++a)
       if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
         d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
@@ -275,19 +293,20 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   std::vector<CauseFit> single;
   for (int h : candidates) {
     const FlightHypothesis& P = ps[h];
-    const std::string axis_note = RuledOutByAxis(P, null.e, rows);
+    double g = 0;
+    const Eigen::MatrixXd* S = nullptr;
+    const double c0 = LinearSize(P, null.e, rows, &g, &S);
+    if (!(g > 0)) continue;
+    const std::string axis_note = RuledOutByAxis(P, *S, null.e, rows);
     if (!axis_note.empty()) {
       d->notes.push_back(axis_note);
       continue;
     }
-    double g = 0;
-    const double c0 = LinearSize(P, null.e, rows, &g);
-    if (!(g > 0)) continue;
     // Linearly it would not come near an effect worth a finding on any axis: not sized.
     bool near = false;
     for (int a = 0; a < 6 && !near; ++a) {
       double s2 = 0;
-      for (int k : rows.train) s2 += P.S(k, a) * P.S(k, a);
+      for (int k : rows.train) s2 += (*S)(k, a) * (*S)(k, a);
       near = std::abs(c0) * std::sqrt(s2 / rows.train.size()) >= kNear * rows.floor[a];
     }
     if (!near) continue;
@@ -331,11 +350,21 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   }
   CauseFit M = single[0];
   // More causes only where they beat the chosen ones by more than the noise can give.
-  for (int round = 0; round < 2; ++round) {
+  for (int round = 0; round < 4; ++round) {
     CauseFit best_more;
     double e_best = 0;
     int tried = 0;
-    for (const CauseFit& s : single) {
+    // The additions in the order of what each explains of the chosen causes' residual (not of
+    // the nominal one, where a large first effect ranks its own look-alikes first).
+    std::vector<std::pair<double, size_t>> order;
+    for (size_t i = 0; i < single.size(); ++i) {
+      double g = 0;
+      LinearSize(ps[single[i].hyp[0]], M.e, rows, &g);
+      order.push_back({-g, i});
+    }
+    std::stable_sort(order.begin(), order.end());
+    for (const auto& [neg_gain, si] : order) {
+      const CauseFit& s = single[si];
       const int h = s.hyp[0];
       bool same = false;
       for (int c : M.hyp) same |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
@@ -348,10 +377,26 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       CauseFit f;
       if (!SizeOnReplay(ctx, ps, rows, hyp, init, &f, error)) return false;
       if (f.at_bound >= 0) continue;
+      // Two causes the flight cannot tell apart fitted together cancel each other at any size.
+      if (f.collinearity > kCollinear) continue;
+      bool zero = false;
+      for (size_t j = 0; j < f.size.size(); ++j) zero |= std::abs(f.size[j]) < kSignificant * f.se[j];
+      if (zero) continue;
       const double e = Evidence(M, f, rows, log_n * (Parameters(ps, f.hyp) - Parameters(ps, M.hyp)));
       if (e > e_best) e_best = e, best_more = std::move(f);
     }
-    if (best_more.hyp.empty() || !WorthAFinding(M, best_more, rows, &axis) || e_best < t_more) {
+    // What the added cause itself does in the combination: the combination without it, at the
+    // combination's sizes (the others' sizes move too when it is added).
+    bool worth = false;
+    if (!best_more.hyp.empty()) {
+      CauseFit without;
+      std::vector<int> h = best_more.hyp;
+      std::vector<double> c = best_more.size;
+      h.pop_back(), c.pop_back();
+      if (!EvaluateCauses(ctx, ps, h, c, &without.e, error)) return false;
+      worth = WorthAFinding(without, best_more, rows, &axis);
+    }
+    if (best_more.hyp.empty() || !worth || e_best < t_more) {
       if (!best_more.hyp.empty())
         d->notes.push_back(Names(ps, best_more.hyp) + " is not named over " + Names(ps, M.hyp) + ": evidence " + FmtG(e_best) +
                            (e_best < t_more ? " < " + FmtG(t_more) : std::string(", less than an effect worth a finding")));

@@ -63,24 +63,7 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
 }
 
 Eigen::MatrixXd HacMeat(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
-  const int n = static_cast<int>(X.rows());
-  const double ee = e.squaredNorm();
-  int L = static_cast<int>(std::ceil(8 * kernel_sigma_rows));
-  if (ee > 0) {
-    const double lim = 2.0 / std::sqrt(std::max(n, 1));
-    int l = 1;
-    for (; l < n / 4; ++l)
-      if (std::abs(e.head(n - l).dot(e.tail(n - l)) / ee) < lim) break;
-    L = std::max(L, l);
-  }
-  L = std::clamp(L, 0, std::max(n / 4, 0));
-  const Eigen::MatrixXd Xe = X.array().colwise() * e.array();
-  Eigen::MatrixXd S = Xe.transpose() * Xe;
-  for (int l = 1; l <= L; ++l) {
-    const Eigen::MatrixXd G = Xe.topRows(n - l).transpose() * Xe.bottomRows(n - l);
-    S += (1.0 - l / (L + 1.0)) * (G + G.transpose());
-  }
-  return S;
+  return NeweyWestMeat(X, e, static_cast<int>(std::ceil(8 * kernel_sigma_rows)));
 }
 
 Eigen::MatrixXd HacCovariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& e, double kernel_sigma_rows) {
@@ -133,6 +116,16 @@ namespace {
 
 // Standard errors of sizes fitted on the weighted stacked rows A (6 nt x m, axis-major) with the
 // weighted residual b: Newey-West per axis, summed over the axes.
+double Collinearity(const Eigen::MatrixXd& A) {
+  double worst = 0;
+  for (int i = 0; i < A.cols(); ++i)
+    for (int j = i + 1; j < A.cols(); ++j) {
+      const double d = A.col(i).norm() * A.col(j).norm();
+      if (d > 0) worst = std::max(worst, std::abs(A.col(i).dot(A.col(j))) / d);
+    }
+  return worst;
+}
+
 std::vector<double> StackedSe(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int nt, double kernel_sigma_rows) {
   const int m = static_cast<int>(A.cols());
   const Eigen::MatrixXd Binv = (A.transpose() * A).completeOrthogonalDecomposition().pseudoInverse();
@@ -173,6 +166,7 @@ void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = out->e(rows.train[i], a) / rows.scale[a];
   out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+  out->collinearity = Collinearity(A);
 }
 
 bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
@@ -188,6 +182,33 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   double sw[6];
   for (int a = 0; a < 6; ++a) sw[a] = 1.0 / rows.scale[a];
   Eigen::MatrixXd e, A(6 * nt, m);
+  // One nonlinear cause: where on a coarse grid of its value (an eighth to 16 times the plant's,
+  // within its bounds) the replay fits the fitted rows best, before Gauss-Newton: far from the
+  // plant's value its secant says little (a lag of 0.4 s against the secant from 20 to 40 ms).
+  if (m == 1 && ps[hyp[0]].nonlinear) {
+    const FlightHypothesis& P = ps[hyp[0]];
+    auto cost = [&](double c0, double* q) {
+      Eigen::MatrixXd ec;
+      if (!EvaluateCauses(ctx, ps, hyp, {c0}, &ec, error)) return false;
+      *q = 0;
+      for (int a = 0; a < 6; ++a)
+        for (int k : rows.train) *q += sw[a] * sw[a] * ec(k, a) * ec(k, a);
+      return true;
+    };
+    double best = 0;
+    if (!cost(c[0], &best)) return false;
+    std::vector<double> grid;
+    if (std::isfinite(P.nominal) && P.nominal != 0)
+      for (double f : {0.125, 0.25, 0.5, 2.0, 4.0, 8.0, 16.0}) grid.push_back(P.nominal * (f - 1));
+    else
+      for (double f : {-1.0, 0.5, 2.0, 4.0}) grid.push_back(c[0] * f);
+    for (double g : grid) {
+      const double cg = std::clamp(g, P.lo, P.hi);
+      double q = 0;
+      if (!cost(cg, &q)) return false;
+      if (q < best) best = q, c[0] = cg;
+    }
+  }
   Eigen::VectorXd b(6 * nt);
   std::vector<bool> pushed(m, false);  // the last step wanted to leave the bounds
   const int iterations = any_nonlinear ? 6 : 1;
@@ -239,6 +260,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = sw[a] * e(rows.train[i], a);
   out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+  out->collinearity = Collinearity(A);
   return true;
 }
 
