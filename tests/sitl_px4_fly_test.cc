@@ -4,7 +4,8 @@
 // allocation from the rotors' effectiveness), the reference takes off from where it armed,
 // hovers, flies two loops of an 8-shape, hovers; the runtime then lands, stops the motors and
 // disarms by itself. Then float-ident diagnose-flight reads the runtime's own log with the
-// plant file, which leaves out SIH's drag (SIH_KDV 1 N/(m/s), SIH_KDW): what it says is printed.
+// plant file, which leaves out SIH's drag (SIH_KDV 1 N/(m/s), SIH_KDW): it must find the linear
+// drag along body x near SIH_KDV; everything it says is printed.
 // Skipped, saying why, where the PX4 build is absent.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -121,19 +122,27 @@ TEST(Px4SitlFly, SihQuadrotorHoversFliesTheEightShapeLandsAndDisarms) {
   EXPECT_LT(z.back(), 0.15);  // landed
 }
 
-TEST(Px4SitlFly, DiagnoseFlightOnTheRuntimesLog) {
+TEST(Px4SitlFly, DiagnoseFlightOnTheRuntimesLogFindsSihsDrag) {
   Flight& f = TheFlight();
   if (!f.why_not.empty()) GTEST_SKIP() << f.why_not;
   ASSERT_TRUE(f.flown) << f.run.out;
   if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-ident")) GTEST_SKIP() << "float-ident is not built";
+  // The flight is a CSV reference, not a scenario: diagnose only (--no-fly).
   const test::RunResult r = test::RunTool(
-      "float-ident", "diagnose-flight " + f.dir.file("fly.csv") + " --model " + kData + "/rotor.json --plant " + kData +
-                         "/plant.json --params " + kData + "/vehicle.json --no-fly --json " + f.dir.file("findings.json"));
+      "float-ident", "diagnose-flight " + f.dir.file("fly.csv") + " --plant " + kData + "/plant.json --params " + kData +
+                         "/vehicle.json --no-fly --json " + f.dir.file("findings.json"));
   std::printf("float-ident diagnose-flight on the SIH flight (exit %d):\n%s\n", r.status, r.out.c_str());
-  if (r.status != 0 && r.out.find("u_eta1") != std::string::npos)
-    GTEST_SKIP() << "diagnose-flight cannot replay this airframe yet (its flight replay reads the FLOAT's six commands): "
-                 << r.out;
   ASSERT_EQ(r.status, 0) << r.out;
+  const std::string text = test::ReadFile(f.dir.file("findings.json"));
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  ASSERT_TRUE(j.contains("findings")) << text;
+  // SIH pushes -SIH_KDV v (1.0 N/(m/s), inertial velocity; yaw held at 0, so body x and y): the
+  // plant file has no drag, and the 8-shape flies up to 1.1 m/s along x and y.
+  double cx = -1;
+  for (const auto& fi : j["findings"])
+    if (fi.value("parameter", "") == "drag.linear[0]") cx = fi["size"]["value"].get<double>();
+  ASSERT_GE(cx, 0) << "no linear drag along body x found:\n" << r.out;
+  EXPECT_NEAR(cx, 1.0, 0.5) << "SIH_KDV = 1.0 N/(m/s)";
 }
 
 }  // namespace
