@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(float_toolchain VERSION 0.1.0 LANGUAGES CXX)
 
-# FLOAT Drone toolchain. Layout (see README): runtime/ (online, no Ceres), ident/ (offline
+# FLOAT Drone toolchain. Layout (README.md, docs/): runtime/ (online, no Ceres), ident/ (offline
 # identification, Ceres), sim/ (physical truth and simulator), cli/ (executables), tests/.
 
 set(CMAKE_CXX_STANDARD 20)
@@ -78,4 +78,20 @@ endif()
 if(FLOAT_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# Unity builds for the three tools: each compiles its sources in batches of 8 as one
+# translation unit. Every file of a tool includes CLI11 (header-only in Debian 12, 2.1.2), whose
+# code each file compiled and optimised again (a file with a two-option CLI11 App alone: 12.9 s
+# of CPU at -O3); a batch compiles it once (docs/validation.md). The libraries stay file by
+# file: several of their files define file-local helpers of the same name, GCC 12 reports a false
+# -Wstringop-overflow in one batch of float_ident, and float_sim's batches were not faster.
+# -DFLOAT_UNITY=OFF compiles the tools file by file too (an edit then recompiles one file).
+option(FLOAT_UNITY "compile the tools (float-ident, float-sim, float-runtime) in unity batches" ON)
+if(FLOAT_UNITY)
+  foreach(t float-ident float-sim float-runtime)
+    if(TARGET ${t})
+      set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+    endif()
+  endforeach()
 endif()

@@ -52,7 +52,7 @@ struct L1Params {
   }
 };
 
-// What the 100 Hz loop does when a failsafe fires (runtime/loop, README "Failsafes").
+// What the 100 Hz loop does when a failsafe fires (runtime/loop, docs/runtime.md "Failsafes").
 enum class FailsafeAction : uint8_t {
   kNone = 0,
   kFallbackLinear,  // swap to the linear allocator (then descend if that fails too)
@@ -64,7 +64,7 @@ enum class FailsafeAction : uint8_t {
                     // once, send nothing more (no disarm: the flight stack flies the vehicle)
 };
 const char* ToString(FailsafeAction a);
-// The conditions the loop watches, in the order of the README table.
+// The conditions the loop watches, in the order of the table in docs/runtime.md.
 enum class FailsafeKind : uint8_t {
   kOdometryStale = 0,  // no odometry sample with a newer source timestamp for odometry_timeout_s
   kStateInvalid,       // NaN/Inf in the odometry

@@ -26,7 +26,7 @@
 //   blind-descent -> done (motors off, disarmed). A start-up step that does not complete
 //   within failsafe.startup_timeout_s refuses to arm, with the reason.
 //
-// Failsafes (vehicle.json "failsafe"; README "Failsafes" has the table): each condition is
+// Failsafes (vehicle.json "failsafe"; docs/runtime.md "Failsafes" has the table): each condition is
 // detected as documented at FailsafeKind and acts by its configured FailsafeAction; actions
 // only escalate (fallback-linear < descend < blind-descent < motors-off). Whatever the
 // controller returns, the published command is finite and within the actuator limits.

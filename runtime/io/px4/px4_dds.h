@@ -1,6 +1,6 @@
 #pragma once
 // The PX4 uXRCE-DDS link over Fast-DDS (library float_px4; the rest of runtime/ does not see
-// DDS). Two ends of the same topics (README "PX4 link" has the table):
+// DDS). Two ends of the same topics (docs/px4.md has the table):
 //   - OpenPx4DdsLink: the runtime's end, a VehicleLink. Writes /fmu/in/offboard_control_mode,
 //     vehicle_command, actuator_motors, actuator_servos; reads /fmu/out/vehicle_odometry and
 //     the vehicle status, BEST_EFFORT like PX4's writers.

@@ -5,13 +5,13 @@
 // that header. Hand-written (no fastddsgen, no exceptions): the six messages have fixed sizes,
 // and a decoder that only ever reads inside the buffer it was given is easy to fuzz.
 //
-// Layouts, checked against the .msg files of the releases we support (README "PX4 link"):
+// Layouts, checked against the .msg files of the releases we support (docs/px4.md):
 //   OffboardControlMode, ActuatorMotors, ActuatorServos, VehicleOdometry: the same in PX4
 //     v1.15 and v1.16 (msg/ and msg/versioned/, MESSAGE_VERSION 0).
 //   VehicleCommand: v1.15 and v1.16 both carry `uint16 source_component` (mode executors, since
 //     the non-versioned msg/VehicleCommand.msg that has COMPONENT_MODE_EXECUTOR_START = 1000);
 //     v1.14 had uint8. Px4CommandLayout keeps both so a v1.14-era agent can be named, but
-//     v1.14 is not supported (no direct_actuator, README).
+//     v1.14 is not supported (no direct_actuator, docs/px4.md).
 //   VehicleStatus: topic vehicle_status (v1.15, 82 bytes) and vehicle_status_v1 (v1.16,
 //     MESSAGE_VERSION 1, 80 bytes). The fields up to `failsafe_defer_state` have the same
 //     offsets in both; v1.15 also has avoidance_system_required/_valid. The decoder reads every
