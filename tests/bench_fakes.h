@@ -127,6 +127,10 @@ class FakeNetFt {
     std::lock_guard<std::mutex> l(mu_);
     return swapped_;
   }
+  std::vector<uint32_t> send_order() const {  // every delivered seq, in the order sent
+    std::lock_guard<std::mutex> l(mu_);
+    return send_order_;
+  }
   int starts() const { return starts_; }
   int stops() const { return stops_; }
   int biases() const { return biases_; }
@@ -148,6 +152,7 @@ class FakeNetFt {
     ::sendto(fd_, b, sizeof b, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
     std::lock_guard<std::mutex> l(mu_);
     delivered_.insert(seq);
+    send_order_.push_back(seq);
   }
   void Run() {
     const double end = MonotonicSeconds() + 60;
@@ -219,6 +224,7 @@ class FakeNetFt {
   std::normal_distribution<double> n01_{0.0, 1.0};
   mutable std::mutex mu_;
   std::set<uint32_t> delivered_, withheld_, swapped_;
+  std::vector<uint32_t> send_order_;
   std::thread th_;
 };
 

@@ -104,10 +104,20 @@ TEST(BenchRecord, LossReorderDisconnectAreCountedAndNothingReceivedIsLost) {
   for (double s : seq) EXPECT_TRUE(got.insert(static_cast<uint32_t>(s)).second) << "duplicate row for seq " << s;
   ASSERT_FALSE(got.empty());
   const uint32_t lo = *got.begin(), hi = *got.rbegin();
+  // Records the device sent after the last one the recorder read were in flight when the
+  // recording ended (the later half of a reordered pair whose first half ended it).
+  std::set<uint32_t> in_flight;
+  bool after_last = false;
+  for (uint32_t s : dev.send_order()) {
+    if (after_last) in_flight.insert(s);
+    after_last |= s == static_cast<uint32_t>(seq.back());
+  }
+  uint64_t unread = 0;  // in flight, below the newest read: counted lost, not reordered
+  for (uint32_t s : in_flight) unread += s > lo && s < hi;
   // Every record the device delivered inside the recorded span is in the raw file.
   const auto delivered = dev.delivered();
   for (uint32_t s : delivered)
-    if (s >= lo && s <= hi) {
+    if (s >= lo && s <= hi && !in_flight.count(s)) {
       EXPECT_TRUE(got.count(s)) << "delivered seq " << s << " missing from the raw file";
     }
   for (uint32_t s : got) EXPECT_TRUE(delivered.count(s));
@@ -116,8 +126,8 @@ TEST(BenchRecord, LossReorderDisconnectAreCountedAndNothingReceivedIsLost) {
   for (uint32_t s : dev.withheld()) withheld += s > lo && s < hi;
   for (uint32_t s : dev.swapped()) swaps += s > lo && s + 1 <= hi;
   EXPECT_GT(withheld, 200u);  // the outage is ~300 records at 1 kHz
-  EXPECT_EQ(rep.link.lost, withheld);
-  EXPECT_EQ(rep.link.reordered, swaps);
+  EXPECT_EQ(rep.link.lost, withheld + unread);
+  EXPECT_EQ(rep.link.reordered, swaps - unread);
   EXPECT_GT(swaps, 0u);
   EXPECT_EQ(rep.link.duplicates, 0u);
   EXPECT_GT(rep.out_of_range, 0u);  // device-flagged samples (status != 0)
