@@ -211,7 +211,7 @@ class RuntimeLoop {
   int n_base_cols_ = 0;
   bool finished_ = false, computed_ = false, flew_ = false;
   const char* refuse_reason_ = nullptr;
-  char reason_buf_[256] = {};
+  char reason_buf_[320] = {};  // the longest fixed text (~80) plus a link description (< 200)
 };
 
 }  // namespace flt
