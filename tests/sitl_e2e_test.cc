@@ -7,10 +7,7 @@
 //     (the link and the simulator without float-runtime).
 //   - Runtime*: the real float-runtime binary (skipped, with the reason, where it is not built).
 #include <gtest/gtest.h>
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <sys/resource.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -26,28 +23,9 @@
 namespace flt {
 namespace {
 
-// A DDS domain of its own: from a start that differs per process, the first domain on which no
-// participant of this host is up (Fast-DDS's first participant binds 127.0.0.1:7410 + 250 d, its
-// metatraffic unicast port). Another test on the same domain (two suites run side by side) would
-// make one flight's runtime see the other's simulator: a link-loss when it leaves.
-bool DomainFree(int d) {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = htons(static_cast<uint16_t>(7410 + 250 * d));
-  const bool free = fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  if (fd >= 0) ::close(fd);
-  return free;
-}
-int Domain(int offset) {
-  const int start = 20 + static_cast<int>(getpid() % 90) * 2 + offset;
-  for (int k = 0; k < 200; ++k) {
-    const int d = 20 + (start - 20 + 11 * k) % 212;  // 20..231 (DDS's port mapping ends at 232)
-    if (DomainFree(d)) return d;
-  }
-  return start;
-}
+// A DDS domain of its own (test_util.h): another suite's flight on the same domain would make
+// this one's runtime see that simulator, and a link-loss when it leaves.
+int Domain(int offset) { return test::FreeDdsDomain(20 + static_cast<int>(getpid() % 90) * 2 + offset); }
 
 struct Inputs {
   ModelFile model;

@@ -1,5 +1,10 @@
 #include "tests/test_util.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <sys/stat.h>
 #include <sys/wait.h>
 
@@ -91,6 +96,28 @@ void WriteFile(const std::string& path, const std::string& content) {
 std::string SharedDir() {
   std::string d = FLOAT_SHARED_DIR;
   return FileExists(d + "/DESIGN.md") ? d : "";
+}
+
+int FreeDdsDomain(int start, int lo, int hi) {
+  auto bound = [](int port) {
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) return false;
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    const bool taken = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0;
+    ::close(fd);
+    return taken;
+  };
+  const int span = hi - lo + 1;
+  for (int k = 0; k < span; ++k) {
+    const int d = lo + ((start - lo) % span + 7 * k) % span;
+    bool used = false;
+    for (int i = 0; i < 10 && !used; ++i) used = bound(7410 + 250 * d + 2 * i) || bound(7411 + 250 * d + 2 * i);
+    if (!used) return d;
+  }
+  return start;
 }
 
 }  // namespace flt::test

@@ -39,6 +39,13 @@ bool FileExists(const std::string& path);
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& content);
 
+// A DDS domain no participant of this host is on, scanning from `start` (a per-process value):
+// Fast-DDS's participant i of domain d binds the unicast ports 7410 + 250 d + 2 i (metatraffic)
+// and 7411 + 250 d + 2 i (user data); a domain counts as free when none of the first 10 is
+// bound. Tests that fly two processes on one domain use it, so that another suite running on
+// the same host (or another test of this one) cannot join their flight. Returns start if none.
+int FreeDdsDomain(int start, int lo = 1, int hi = 231);
+
 // ../shared beside the checkout, or "" when it is absent (tests then GTEST_SKIP with why).
 std::string SharedDir();
 
