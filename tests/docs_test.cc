@@ -2,8 +2,9 @@
 // commands; no relative link in README.md or docs/*.md is dead (files and #anchors); every
 // docs page is reachable from the README; and every flag a page shows for one of our tools is
 // in that tool's --help (command lines: the tool's, or its subcommand's, help; a flag quoted
-// alone in prose: the help of some tool). It checks what is written against what --help
-// prints, so a flag added to a tool and its page later needs no change here.
+// alone in prose: the help of some tool, or a script's documented options). It checks what is
+// written against what --help prints, so a flag added to a tool and its page later needs no
+// change here.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -250,6 +251,9 @@ class Helps {
       if (missing) continue;
       for (const std::string& sub : Subcommands(t)) all += Get(t, sub, &missing);
     }
+    // The scripts' own options, which their header comments document (scripts/px4-sitl.sh ...).
+    for (const auto& e : fs::directory_iterator(std::string(FLOAT_SOURCE_DIR) + "/scripts"))
+      if (e.path().extension() == ".sh") all += test::ReadFile(e.path().string());
     return all;
   }
 
@@ -336,6 +340,7 @@ TEST(Docs, EveryFlagShownForAToolIsInItsHelp) {
   Helps helps;
   int checked = 0;
   std::set<std::string> skipped_tools;
+  std::string all;  // every help text and script, read once
   const std::vector<Page> pages = ReadPages();
   for (const Page& p : pages) {
     const Split s = SplitPage(p);
@@ -372,7 +377,7 @@ TEST(Docs, EveryFlagShownForAToolIsInItsHelp) {
         }
       }
     // A flag quoted alone in prose (`--settle`, `--fault KIND@T`) must be some tool's.
-    const std::string all = helps.All();
+    if (all.empty()) all = helps.All();
     for (const std::string& span : s.code_spans) {
       if (span.rfind("--", 0) != 0) continue;
       for (const std::string& f : Flags(Words(span))) {

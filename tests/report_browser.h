@@ -6,6 +6,7 @@
 // as one console line that Chromium logs to stderr. The screenshot is kept as an artefact.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -113,9 +114,28 @@ window.addEventListener('load', function () {
   return r;
 }
 
+// A page as a reader gets it: `figures` figures (or at least min_figures when figures < 0),
+// each an SVG with something drawn, no script or load error, nothing fetched (self-contained),
+// readable (below), and a screenshot taken.
+inline void ExpectReadable(const BrowserCheck& b, double min_font_px = 9.0);
+inline void ExpectDrawnSelfContainedReadable(const BrowserCheck& b, const std::string& png, int figures, int min_figures = 1) {
+  const int n = b.probe.value("figures", 0);
+  if (figures >= 0) {
+    EXPECT_EQ(n, figures) << b.probe.dump();
+  } else {
+    EXPECT_GE(n, min_figures) << b.probe.dump();
+  }
+  EXPECT_EQ(b.probe.value("svgs", -1), n) << b.probe.dump();
+  EXPECT_TRUE(b.probe["empty"].empty()) << "figures without drawn data: " << b.probe["empty"].dump();
+  EXPECT_TRUE(b.probe["errors"].empty()) << b.probe["errors"].dump();
+  EXPECT_EQ(b.probe.value("resources", -1), 0) << "the page fetched something: it must be self-contained";
+  ExpectReadable(b);
+  EXPECT_GT(std::filesystem::file_size(png), 20000u) << "screenshot " << png;
+}
+
 // What a reader needs of every figure at the test's window width: text at least min_font_px
 // high as rendered (a figure shrunk to a thumbnail fails) and no text drawn over another.
-inline void ExpectReadable(const BrowserCheck& b, double min_font_px = 9.0) {
+inline void ExpectReadable(const BrowserCheck& b, double min_font_px) {
   EXPECT_GE(b.probe.value("min_font_px", 0.0), min_font_px)
       << "smallest text as rendered, per figure: " << b.probe.value("font_px", nlohmann::json()).dump();
   EXPECT_TRUE(b.probe.value("overlaps", nlohmann::json::array()).empty())

@@ -36,13 +36,7 @@ TEST(ReportFlightDiagnosis, RendersReadablyWithEveryFigure) {
   const auto b = test::RenderInChromium(html, png, 1300, 2400);
   ASSERT_TRUE(b.ran) << b.why;
   // Figures: the six residual panels (one figure), at least one per finding, the two flown-again plots.
-  EXPECT_GE(b.probe["figures"].get<int>(), 1 + 1 + 2) << b.probe.dump();
-  EXPECT_EQ(b.probe["svgs"].get<int>(), b.probe["figures"].get<int>()) << b.probe.dump();
-  EXPECT_TRUE(b.probe["empty"].empty()) << "figures without drawn data: " << b.probe["empty"].dump();
-  EXPECT_TRUE(b.probe["errors"].empty()) << b.probe["errors"].dump();
-  EXPECT_EQ(b.probe["resources"].get<int>(), 0) << "the page fetched something: it must be self-contained";
-  test::ExpectReadable(b);
-  EXPECT_GT(std::filesystem::file_size(png), 20000u) << "screenshot " << png;
+  test::ExpectDrawnSelfContainedReadable(b, png, -1, 1 + 1 + 2);
 }
 
 }  // namespace

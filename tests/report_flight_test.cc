@@ -153,13 +153,7 @@ TEST(ReportFlight, CommandLineReportRendersInABrowser) {
   test::WriteFile(test::ArtifactDir() + "/flight-report.html", html);  // kept beside the screenshot
   const auto b = test::RenderInChromium(out, png, 1300, 2400);
   ASSERT_TRUE(b.ran) << b.why;
-  EXPECT_EQ(b.probe["figures"].get<int>(), 9) << b.probe.dump();
-  EXPECT_EQ(b.probe["svgs"].get<int>(), 9) << b.probe.dump();
-  EXPECT_TRUE(b.probe["empty"].empty()) << "figures without drawn data: " << b.probe["empty"].dump();
-  EXPECT_TRUE(b.probe["errors"].empty()) << b.probe["errors"].dump();
-  EXPECT_EQ(b.probe["resources"].get<int>(), 0) << "the page fetched something: it must be self-contained";
-  test::ExpectReadable(b);
-  EXPECT_GT(std::filesystem::file_size(png), 20000u) << "screenshot " << png;
+  test::ExpectDrawnSelfContainedReadable(b, png, 9);
   // A missing log column that the report needs is an error of the command, with no output.
   test::WriteFile(tmp.file("bad.csv"), "t,x,y\n0,0,0\n0.01,0,0\n");
   const auto bad = test::RunTool("float-sim", "report '" + tmp.file("bad.csv") + "' -o '" + tmp.file("bad.html") + "'");

@@ -257,13 +257,7 @@ TEST(ReportModel, RendersInABrowserWithEveryFigureAndNoErrors) {
   test::WriteFile(test::ArtifactDir() + "/model-report.html", html);  // kept beside the screenshot
   const auto b = test::RenderInChromium(out, png, 1300, 2400);
   ASSERT_TRUE(b.ran) << b.why;
-  EXPECT_EQ(b.probe["figures"].get<int>(), expected) << b.probe.dump();
-  EXPECT_EQ(b.probe["svgs"].get<int>(), expected) << b.probe.dump();
-  EXPECT_TRUE(b.probe["empty"].empty()) << "figures without drawn data: " << b.probe["empty"].dump();
-  EXPECT_TRUE(b.probe["errors"].empty()) << b.probe["errors"].dump();
-  EXPECT_EQ(b.probe["resources"].get<int>(), 0) << "the page fetched something: it must be self-contained";
-  test::ExpectReadable(b);
-  EXPECT_GT(std::filesystem::file_size(png), 20000u) << "screenshot " << png;
+  test::ExpectDrawnSelfContainedReadable(b, png, expected);
 }
 
 }  // namespace
