@@ -47,6 +47,8 @@ const std::string kScript = std::string(FLOAT_SOURCE_DIR) + "/scripts/px4-sitl.s
 
 // Why the real PX4 cannot run here, or "" when it can.
 std::string Px4Unavailable() {
+  const char* sw = std::getenv("FLOAT_PX4_SITL");
+  if (sw && std::string(sw) == "0") return "FLOAT_PX4_SITL=0: the real-PX4 tests are switched off";
   if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
   const Shell st = Sh("bash " + kScript + " status");
   if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it, ~15 min on 2 cores)";

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -42,6 +43,8 @@ const std::string kSrc = FLOAT_SOURCE_DIR;
 const std::string kData = kSrc + "/data/px4-sih-quadx";
 
 std::string Px4Unavailable() {
+  const char* sw = std::getenv("FLOAT_PX4_SITL");
+  if (sw && std::string(sw) == "0") return "FLOAT_PX4_SITL=0: the real-PX4 tests are switched off";
   if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
   const Shell st = Sh("bash " + kSrc + "/scripts/px4-sitl.sh status");
   if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it)";
