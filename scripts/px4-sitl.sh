@@ -4,7 +4,7 @@
 # outside the source tree, and run with a command of yours inside a network namespace that has
 # nothing but loopback (nothing leaves the machine).
 #
-#   scripts/px4-sitl.sh build            build both (once; ~10 min on 2 cores; again only when
+#   scripts/px4-sitl.sh build            build both (once; ~13 CPU-minutes; again only when
 #                                         a source archive changes)
 #   scripts/px4-sitl.sh status           say whether the build is there (exit 0) or not (exit 1)
 #   scripts/px4-sitl.sh run [opts] -- CMD ...
@@ -16,8 +16,8 @@
 #     --log DIR        keep PX4's and the agent's console output there (default: a temp dir,
 #                      printed at the end)
 #     --timeout S      give up if PX4 is not ready for takeoff after S seconds (default 60)
-#     --px4-log        keep PX4's logger running (stopped by default: SIH's lockstep clock
-#                      waits for it, and its disk writes stall PX4 on a busy host)
+#     --px4-log        keep PX4's logger running (stopped by default: the runtime keeps its
+#                      own log, and SIH's lockstep clock waits for the logger)
 #   CMD sees PX4_SITL_BIN (PX4's bin dir: "$PX4_SITL_BIN/px4-commander mode auto:loiter" talks to
 #   the running PX4), PX4_SITL_LOG (PX4's console output, growing) and PX4_SITL_DOMAIN.
 #
@@ -87,7 +87,7 @@ build() {
     echo "$stamp" >"$cache/src.stamp"
   fi
   if [ "$(cat "$cache/px4.stamp" 2>/dev/null)" != "$stamp" ] || [ ! -x "$px4_bin/px4" ]; then
-    echo "px4-sitl: building PX4 SITL (make px4_sitl_default, $jobs jobs; ~10 min on 2 cores)"
+    echo "px4-sitl: building PX4 SITL (make px4_sitl_default, $jobs jobs; with the agent ~13 CPU-minutes)"
     # The XRCE client's superbuild clones Micro-CDR from its upstream URL: use the local copy.
     (cd "$px4_root" &&
       GIT_SUBMODULES_ARE_EVIL=1 GIT_CONFIG_COUNT=1 \
@@ -102,7 +102,7 @@ build() {
   # Agent
   stamp=$(stamp_of "$src/micro-xrce-dds-agent-v2.4.2-src.tar.zst")
   if [ "$(cat "$cache/agent.stamp" 2>/dev/null)" != "$stamp" ] || [ ! -x "$agent_bin" ]; then
-    echo "px4-sitl: building Micro-XRCE-DDS Agent v2.4.2 (~2.5 min on 2 cores)"
+    echo "px4-sitl: building Micro-XRCE-DDS Agent v2.4.2"
     rm -rf "$cache/agent-src" "$cache/agent-build" "$cache/agent.stamp"
     mkdir -p "$cache/agent-src"
     zstd -dc "$src/micro-xrce-dds-agent-v2.4.2-src.tar.zst" | tar -x -C "$cache/agent-src"
@@ -171,9 +171,10 @@ inner() {
     kill -0 "${pids[1]}" 2>/dev/null || { tail -20 "$logdir/px4.log" >&2; die "PX4 exited"; }
     [ "$t" -lt $((timeout * 2)) ] || { tail -20 "$logdir/px4.log" >&2; die "PX4 not ready after $timeout s"; }
   done
-  # PX4's logger is one of the components SIH's lockstep clock waits for: its disk writes on a
-  # busy host stalled PX4's time (and the odometry) for ~110 ms every few seconds. The runtime
-  # keeps its own log; --px4-log keeps PX4's ULog (in DIR/px4-work/log).
+  # PX4's logger is one of the components SIH's lockstep clock waits for, and its disk writes
+  # compete with the host's builds; the runtime keeps its own log. (Stopping it did not remove
+  # the ~110 ms pauses PX4's odometry has on a busy host: docs/px4.md.) --px4-log keeps PX4's
+  # ULog (in DIR/px4-work/log).
   if [ "$keep_log" != 1 ]; then
     (cd "$work" && "$px4_bin/px4-logger" stop) >>"$logdir/params.log" 2>&1 || die "px4-logger stop failed"
   fi

@@ -51,7 +51,7 @@ std::string Px4Unavailable() {
   if (sw && std::string(sw) == "0") return "FLOAT_PX4_SITL=0: the real-PX4 tests are switched off";
   if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
   const Shell st = Sh("bash " + kScript + " status");
-  if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it, ~15 min on 2 cores)";
+  if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it: 12.6 CPU-minutes)";
   if (Sh("unshare -n true").status != 0) return "network namespaces are not permitted here (unshare -n needs root or CAP_SYS_ADMIN)";
   return "";
 }
