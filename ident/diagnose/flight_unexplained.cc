@@ -54,6 +54,10 @@ bool EstimateNoiseFloor(const FlightContext& ctx, const std::vector<int>& used, 
 void FindUnexplained(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
                      const CauseFit& fit, FlightDiagnosis* d) {
   const FlightReplay& r = ctx.replay;
+  if (!(r.smooth_hz > 0)) {  // no band above which the noise could be measured
+    d->notes.push_back("without the low-pass (--smooth-hz 0) the noise floor is not estimated: no residual is reported as unexplained");
+    return;
+  }
   const double n_eff = std::max(2.0, rows.held.size() / rows.dof_rows);
   // The variables a residual may follow: every hypothesis's named variable, once.
   std::map<std::string, const Eigen::VectorXd*> vars;
