@@ -8,6 +8,7 @@
 
 #include "ident/diagnose/flight_ambiguity.h"
 #include "ident/diagnose/flight_hypotheses.h"
+#include "ident/diagnose/flight_screen.h"
 #include "ident/diagnose/flight_selection.h"
 #include "ident/diagnose/flight_unexplained.h"
 #include "ident/diagnose/roles.h"

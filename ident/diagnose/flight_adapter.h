@@ -8,9 +8,9 @@
 //                        perturbs the plant, its sensitivity on the replay (families)
 //   flight_sizing.h      sizes on the replay itself (Gauss-Newton for the nonlinear ones) and
 //                        standard errors from the residual's own autocorrelation
-//   flight_selection.h   a screen (per axis the bench diagnosis engine, engine.h, with the
-//                        hypotheses as its dictionary, and the largest six-axis gains); the
-//                        selection by the replay: singles and small combinations on the
+//   flight_screen.h      the candidates: per axis the bench diagnosis engine (engine.h) with
+//                        the hypotheses as its dictionary, and the largest six-axis gains
+//   flight_selection.h   the selection by the replay: singles and small combinations on the
 //                        held-out six-axis replay, with a parsimony penalty
 //   flight_ambiguity.h   a cause acts on all six axes: ruled out by an axis, as good as another
 //                        (ambiguous), the manoeuvre that separates them

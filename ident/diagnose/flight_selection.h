@@ -2,9 +2,8 @@
 // Selection of flight findings: which hypotheses explain the residual, axis by axis, and which
 // of them (and of which estimate) go into the extended plant.
 //
-// A screen: per axis the bench diagnosis engine (engine.h) runs with the flight hypotheses as its
-// dictionary, on the fitted rows, and with the hypotheses of the largest six-axis gain gives the
-// candidates. The selection itself is by the replay over all six axes (SelectCauses).
+// The candidates come from the screen (flight_screen.h); the selection is by the replay over all
+// six axes.
 #include <set>
 #include <string>
 #include <vector>
@@ -15,16 +14,6 @@
 #include "ident/diagnose/flight_sizing.h"
 
 namespace flt::diagnose {
-
-// The per-axis engine as a screen: its findings (with their alternatives) per axis, and notes.
-bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const std::vector<int>& train,
-                  const std::set<std::string>& responses, const FlightDiagnoseOptions& opt, double kernel_sigma_rows,
-                  std::vector<FlightFinding>* screened, std::vector<std::string>* notes, std::string* error);
-
-// The candidates: the engine's findings and their alternatives, and the `top` hypotheses of the
-// largest weighted six-axis linear gain on the fitted rows; never a condition without a plant key.
-std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& residual,
-                                  const std::vector<FlightFinding>& screened, int top);
 
 // Selection by the replay: each candidate sized alone on the replay over the six axes (ruled out
 // when an axis rules it out or its size sits at its physical bound); the best on the held-out

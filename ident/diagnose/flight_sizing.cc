@@ -264,4 +264,26 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   return true;
 }
 
+double LinearSizeOf(const Eigen::MatrixXd& S, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain) {
+  double num = 0, den = 0;
+  for (int a = 0; a < 6; ++a) {
+    const double w = 1.0 / (rows.scale[a] * rows.scale[a]);
+    for (int k : rows.train) num += w * S(k, a) * y(k, a), den += w * S(k, a) * S(k, a);
+  }
+  *gain = den > 0 ? num * num / den : 0.0;
+  return den > 0 ? num / den : 0.0;
+}
+
+double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain,
+                  const Eigen::MatrixXd** S) {
+  double c = LinearSizeOf(P.S, y, rows, gain), g2 = 0;
+  if (S) *S = &P.S;
+  if (P.S_large.size() == 0) return c;
+  const double c2 = LinearSizeOf(P.S_large, y, rows, &g2);
+  if (g2 <= *gain) return c;
+  *gain = g2;
+  if (S) *S = &P.S_large;
+  return c2;
+}
+
 }  // namespace flt::diagnose

@@ -66,6 +66,13 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
 void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& base,
                 const std::vector<int>& hyp, CauseFit* out);
 
+// The weighted six-axis linear size of sensitivity S on the fitted rows against the residual y
+// (n x 6), and its gain (the weighted sum of squares it removes).
+double LinearSizeOf(const Eigen::MatrixXd& S, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain);
+// The same with the better of a hypothesis's secants (S, S_large); *S: the one used.
+double LinearSize(const FlightHypothesis& P, const Eigen::MatrixXd& y, const FlightRows& rows, double* gain,
+                  const Eigen::MatrixXd** S = nullptr);
+
 // The weighted sums of squares of a residual (n x 6) over the rows (train, held, per block).
 void ScoreResidual(const FlightRows& rows, CauseFit* fit);
 
