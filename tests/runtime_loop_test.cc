@@ -148,6 +148,36 @@ TEST(RuntimeLoop, CommandsStayWithinLimitsWhateverComesIn) {
   }
 }
 
+// A vehicle that arms on the ground and never leaves it (it cannot lift, or it landed), whose
+// height estimate drifts 0.3 m up meanwhile (PX4's at rest, seen through the real SITL): the
+// descent at the reference's end must see the touchdown (commanded below, not sinking) and turn
+// the motors off after touchdown_s, not descend until descent_max_s (PX4 disarms it at 10 s).
+TEST(RuntimeLoop, DescentEndsAtTouchdownWhenTheHeightEstimateDriftedUp) {
+  FakeLink link;
+  link.airborne = false;
+  link.odom.p = Vec3(0, 0, 0);
+  LoopConfig c = Config();
+  RuntimeLoop loop;
+  std::string err;
+  ASSERT_TRUE(loop.Configure(c, &link, &link, &err)) << err;
+  uint64_t next = link.now;
+  bool running = true;
+  for (int k = 0; running && k < 4000; ++k) {
+    if (loop.phase() == LoopPhase::kFly) link.odom.p.z() = std::min(0.3, link.odom.p.z() + 0.001);
+    running = loop.Cycle(next);
+    next += 10000;
+    link.SleepUntilUs(next);
+  }
+  EXPECT_FALSE(running);
+  const LoopSummary& s = loop.Finish();
+  EXPECT_TRUE(s.failsafes.empty());
+  EXPECT_FALSE(link.armed);
+  // 3 s of reference, the descent's reference 0.2 m below after ~1.2 s at 0.3 m/s (tau 0.5 s),
+  // then touchdown_s (1 s): motors off about 5.2 s after take-off; descent_max_s is 20 s.
+  EXPECT_GT(s.flight_s, 3.0 + c.params.failsafe.touchdown_s);
+  EXPECT_LT(s.flight_s, 3.0 + c.params.failsafe.touchdown_s + 2.5);
+}
+
 TEST(RuntimeStartup, RefusesWhenTheLinkIsNotUp) {
   FakeLink link;
   link.connected = false;

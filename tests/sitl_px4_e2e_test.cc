@@ -121,6 +121,16 @@ Shell WithPx4(const test::TempDir& dir, int domain, const std::string& body) {
             " --timeout 90 -- bash " + script);
 }
 
+// What each runtime printed and its summary, for a failure message.
+std::string RuntimeOutputs(const test::TempDir& dir, std::initializer_list<const char*> names) {
+  std::string s;
+  for (const char* n : names) {
+    s += std::string("\n--- runtime ") + n + ":\n" + test::ReadFile(dir.file(std::string(n) + ".out"));
+    s += test::ReadFile(dir.file(std::string(n) + ".json"));
+  }
+  return s;
+}
+
 bool Contains(const std::string& hay, const std::string& needle) { return hay.find(needle) != std::string::npos; }
 
 int Domain() { return 3 + static_cast<int>(getpid() % 200); }
@@ -145,7 +155,7 @@ TEST(Px4SitlE2e, HandshakeInBothCycleModesAndTheVersionRefusal) {
       "wait $rt\n";
   const Shell r = WithPx4(dir, d, body);
   const std::string px4 = test::ReadFile(dir.file("px4/px4.log"));
-  ASSERT_EQ(r.status, 0) << r.out << "\n--- PX4:\n" << px4;
+  ASSERT_EQ(r.status, 0) << r.out << RuntimeOutputs(dir, {"v116", "clock", "odom"}) << "\n--- PX4:\n" << px4;
   // The release is named, and so is the topic a v1.16 runtime lacks.
   EXPECT_TRUE(Contains(r.out, "v116 exit 2")) << r.out;
   const nlohmann::json v116 = ReadJson(dir.file("v116.json"));

@@ -146,6 +146,11 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
   std::deque<Sent> sent;  // recent odometry: for the latency of the commands computed from it
   bool status_dirty = true;
   bool ended = false;
+  // Landed after the scenario's end: the vehicle rests, PX4 plays on (odometry, status) until the
+  // runtime's disarm arrives, as the real one does, at most kRestS.
+  bool resting = false;
+  uint64_t resting_since_us = 0;
+  constexpr double kRestS = 3.0;
   // Past the scenario's end the metrics are complete, but PX4 and the vehicle do not vanish: the
   // runtime lands and disarms on odometry, so both keep playing until then (at most landing_s).
   bool past_end = false;
@@ -305,7 +310,11 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
     }
 
     // ---- the plant, up to the wall clock ----
-    if (flying && !ended) {
+    if (resting && now - resting_since_us > static_cast<uint64_t>(kRestS * 1e6)) {
+      event("landing-timeout", now, "the runtime did not disarm within 3 s of the touchdown");
+      ended = true;
+    }
+    if (flying && !ended && !resting) {
       const double target = scenario_t(now);
       while (!ended && (step + 1) * dt <= target + 1e-9) {
         const double t_step = static_cast<double>(step) * dt;
@@ -316,7 +325,8 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
         }
         if (past_end && plant.state().p.z() < 0.02) {
           event("touchdown", now, "z < 2 cm, vz " + std::to_string(plant.state().v.z()) + " m/s");
-          ended = true;
+          resting = true;
+          resting_since_us = now;
           break;
         }
         if (!past_end && step % sub == 0) {

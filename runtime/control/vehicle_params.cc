@@ -110,7 +110,7 @@ void ParseFailsafe(const json& f, Reader* r, FailsafeParams* fs) {
                           "state_max_rate_dps", "state_max_tilt_deg", "state_detect_cycles",
                           "geofence_min_m", "geofence_max_m", "alloc_max_failures",
                           "alloc_overrun_share", "descent_rate_mps", "land_z_m", "descent_max_s",
-                          "blind_thrust_scale", "blind_descent_s", "end_action", "actions"});
+                          "touchdown_s", "blind_thrust_scale", "blind_descent_s", "end_action", "actions"});
   r->Number(f, "odometry_timeout_s", "failsafe", 1e-3, 10.0, &fs->odometry_timeout_s);
   r->Number(f, "odometry_rate_min_hz", "failsafe", 1.0, 1000.0, &fs->odometry_rate_min_hz);
   r->Number(f, "link_timeout_s", "failsafe", 1e-3, 10.0, &fs->link_timeout_s);
@@ -133,6 +133,7 @@ void ParseFailsafe(const json& f, Reader* r, FailsafeParams* fs) {
   r->Number(f, "descent_rate_mps", "failsafe", 0.05, 3.0, &fs->descent_rate_mps);
   r->Number(f, "land_z_m", "failsafe", -1e4, 1e4, &fs->land_z_m);
   r->Number(f, "descent_max_s", "failsafe", 0.1, 600.0, &fs->descent_max_s);
+  r->Number(f, "touchdown_s", "failsafe", 0.1, 60.0, &fs->touchdown_s);
   r->Number(f, "blind_thrust_scale", "failsafe", 0.0, 1.0, &fs->blind_thrust_scale);
   r->Number(f, "blind_descent_s", "failsafe", 0.0, 60.0, &fs->blind_descent_s);
   if (r->ok() && f.contains("end_action")) {

@@ -99,6 +99,7 @@ struct FailsafeParams {
   double descent_rate_mps = 0.3;
   double land_z_m = 0.1;               // controlled descent ends (motors off) at this height
   double descent_max_s = 20.0;         // controlled descent gives up (motors off) after this
+  double touchdown_s = 1.0;            // descent ends: commanded 0.2 m below, not sinking, this long
   double blind_thrust_scale = 0.92;    // blind descent: share of the hover thrust
   double blind_descent_s = 3.0;
   FailsafeAction end_action = FailsafeAction::kDescend;  // when the reference ends

@@ -269,6 +269,7 @@ void RuntimeLoop::Escalate(FailsafeAction a, uint64_t now) noexcept {
     // Level, keeping the heading of the reference.
     const Vec3 x = ref_.R.col(0);
     descent_R_ = Eigen::AngleAxisd(std::atan2(x.y(), x.x()), Vec3::UnitZ()).toRotationMatrix();
+    touchdown_since_us_ = 0;
     phase_ = LoopPhase::kDescend;
   } else if (a == FailsafeAction::kBlindDescent) {
     phase_ = LoopPhase::kBlindDescent;
@@ -333,7 +334,14 @@ void RuntimeLoop::FlyStep(uint64_t now) noexcept {
   }
   if (phase_ == LoopPhase::kDescend) {
     const double td = (static_cast<double>(now) - static_cast<double>(mode_start_us_)) * 1e-6;
-    if (odom_.p.z() <= fs.land_z_m || td > fs.descent_max_s) {
+    // Touchdown: commanded well below the vehicle and not sinking for touchdown_s. A vehicle on
+    // the ground whose height estimate drifted above land_z_m (PX4's, by 0.1-0.3 m at rest)
+    // would otherwise "descend" until descent_max_s, and PX4 disarms it first.
+    const bool held = ref_.p.z() < odom_.p.z() - kTouchdownGapM && std::abs(odom_.v.z()) < kTouchdownSinkMps;
+    if (!held) touchdown_since_us_ = 0;
+    else if (touchdown_since_us_ == 0) touchdown_since_us_ = now;
+    const bool touched = held && static_cast<double>(now - touchdown_since_us_) * 1e-6 >= fs.touchdown_s;
+    if (odom_.p.z() <= fs.land_z_m || touched || td > fs.descent_max_s) {
       mode_ = FailsafeAction::kMotorsOff;
       return;
     }

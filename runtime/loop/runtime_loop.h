@@ -195,6 +195,8 @@ class RuntimeLoop {
   uint64_t mode_start_us_ = 0;
   Vec3 descent_origin_ = Vec3::Zero(), descent_v0_ = Vec3::Zero();
   double descent_z0_ = 0;
+  uint64_t touchdown_since_us_ = 0;  // descent: since when the vehicle has been held (0: not)
+  static constexpr double kTouchdownGapM = 0.2, kTouchdownSinkMps = 0.1;
   Mat3 descent_R_ = Mat3::Identity();
   bool disarm_sent_ = false;
   uint64_t disarm_start_us_ = 0;
