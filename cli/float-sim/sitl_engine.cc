@@ -441,6 +441,16 @@ bool RunSitl(const Scenario& sc, const VehicleParams& params, const ModelFile& m
     if (ended) break;
     std::this_thread::sleep_until(Clock::now() + std::chrono::microseconds(500));
   }
+  // PX4 does not vanish when a flight ends: the last status (disarmed, say) is published again
+  // for a while, so that a runtime whose reader missed the one write sees it (a process that
+  // left right after one write was not seen by a late runtime, which then repeated its disarm).
+  if (!link_cut) {
+    for (int i = 0; i < 10; ++i) {
+      status.timestamp = now_us();
+      peer->PublishStatus(status);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
 
   res.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   res.wait_s = start_us == 0 ? res.wall_s : (start_us - t0_us) * 1e-6;

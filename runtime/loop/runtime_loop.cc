@@ -15,7 +15,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDeg = M_PI / 180.0;
 constexpr uint64_t kCommandRepeatUs = 500000;  // offboard / arm / disarm requests re-sent every 0.5 s
-constexpr uint64_t kDisarmWaitUs = 5000000;    // after the flight: wait this long for the disarm
+constexpr uint64_t kDisarmWaitUs = 10000000;   // after the flight: wait this long for the disarm (PX4 SIH: 2-6 s)
 
 // PX4's names for the raw codes the flight-stack failsafes carry (LinkStatus is in PX4 codes).
 const char* Px4DisarmReason(int r) {

@@ -24,7 +24,7 @@
 //   (offboard_control_mode streamed for failsafe.heartbeat_s) -> request-offboard -> arming
 //   -> fly (t = 0 of the reference) -> [end of the reference or a failsafe] descend /
 //   blind-descent -> disarming (motors off, heartbeat kept, disarm repeated every 0.5 s until
-//   the flight stack reports disarmed, at most 5 s: PX4 refuses while its land detector has
+//   the flight stack reports disarmed, at most 10 s: PX4 refuses while its land detector has
 //   not seen the landing) -> done. A start-up step that does not complete
 //   within failsafe.startup_timeout_s refuses to arm, with the reason.
 //
