@@ -141,10 +141,19 @@ TEST(Px4SitlFly, DiagnoseFlightOnTheRuntimesLogFindsSihsDrag) {
   ASSERT_TRUE(j.contains("findings")) << text;
   // SIH pushes -SIH_KDV v (1.0 N/(m/s), inertial velocity; yaw held at 0, so body x and y): the
   // plant file has no drag, and the 8-shape flies up to 1.1 m/s along x and y.
+  // At a near-constant thrust the rotors' H-force (drag.rotor[0], per N of thrust) and a linear
+  // body drag are one law, reported ambiguous with each other; either names SIH's drag, the
+  // H-force's coefficient times the hover thrust (SIH_MASS 1 kg times g) being the linear one.
   double cx = -1;
-  for (const auto& fi : j["findings"])
-    if (fi.value("parameter", "") == "drag.linear[0]") cx = fi["size"]["value"].get<double>();
-  ASSERT_GE(cx, 0) << "no linear drag along body x found:\n" << r.out;
+  for (const auto& fi : j["findings"]) {
+    const std::string par = fi.value("parameter", "");
+    bool alt_linear = false;
+    for (const auto& a : fi.value("alternatives", nlohmann::json::array())) alt_linear |= a.value("parameter", "") == "drag.linear[0]";
+    if (par == "drag.linear[0]") cx = fi["size"]["value"].get<double>();
+    if (par == "drag.rotor[0]" && fi.value("ambiguous", false) && alt_linear && cx < 0)
+      cx = fi["size"]["value"].get<double>() * 1.0 * 9.81;
+  }
+  ASSERT_GE(cx, 0) << "no drag along body x found (linear, or the H-force ambiguous with it):\n" << r.out;
   EXPECT_NEAR(cx, 1.0, 0.5) << "SIH_KDV = 1.0 N/(m/s)";
 }
 
