@@ -5,6 +5,11 @@
 // alone in prose: the help of some tool, or a script's documented options). It checks what is
 // written against what --help prints, so a flag added to a tool and its page later needs no
 // change here.
+// GCC 12 at -O1 with the sanitizers warns falsely inside libstdc++'s <regex> (std::function in
+// its NFA states "may be used uninitialized"); -Werror would fail the sanitizer build on it.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <gtest/gtest.h>
 
 #include <filesystem>
