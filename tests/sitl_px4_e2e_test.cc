@@ -22,39 +22,18 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tests/px4_sitl_util.h"
 #include "tests/test_util.h"
 
 namespace flt {
 namespace {
 
-struct Shell {
-  int status = -1;
-  std::string out;
-};
-Shell Sh(const std::string& cmd) {
-  Shell r;
-  FILE* f = popen((cmd + " 2>&1").c_str(), "r");
-  if (!f) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.out.append(buf, n);
-  const int st = pclose(f);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using Shell = test::RunResult;
+Shell Sh(const std::string& cmd) { return test::RunShell(cmd); }
 
-const std::string kScript = std::string(FLOAT_SOURCE_DIR) + "/scripts/px4-sitl.sh";
+const std::string& kScript = test::Px4SitlScript();
 
-// Why the real PX4 cannot run here, or "" when it can.
-std::string Px4Unavailable() {
-  const char* sw = std::getenv("FLOAT_PX4_SITL");
-  if (sw && std::string(sw) == "0") return "FLOAT_PX4_SITL=0: the real-PX4 tests are switched off";
-  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
-  const Shell st = Sh("bash " + kScript + " status");
-  if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it: 12.6 CPU-minutes)";
-  if (Sh("unshare -n true").status != 0) return "network namespaces are not permitted here (unshare -n needs root or CAP_SYS_ADMIN)";
-  return "";
-}
+std::string Px4Unavailable() { return test::Px4SitlUnavailable(); }
 
 nlohmann::json ReadJson(const std::string& path) {
   const std::string text = test::ReadFile(path);

@@ -18,39 +18,19 @@
 #include <string>
 
 #include "runtime/io/csv_table.h"
+#include "tests/px4_sitl_util.h"
 #include "tests/test_util.h"
 
 namespace flt {
 namespace {
 
-struct Shell {
-  int status = -1;
-  std::string out;
-};
-Shell Sh(const std::string& cmd) {
-  Shell r;
-  FILE* f = popen((cmd + " 2>&1").c_str(), "r");
-  if (!f) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.out.append(buf, n);
-  const int st = pclose(f);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using Shell = test::RunResult;
+Shell Sh(const std::string& cmd) { return test::RunShell(cmd); }
 
 const std::string kSrc = FLOAT_SOURCE_DIR;
 const std::string kData = kSrc + "/data/px4-sih-quadx";
 
-std::string Px4Unavailable() {
-  const char* sw = std::getenv("FLOAT_PX4_SITL");
-  if (sw && std::string(sw) == "0") return "FLOAT_PX4_SITL=0: the real-PX4 tests are switched off";
-  if (!test::FileExists(std::string(FLOAT_BIN_DIR) + "/float-runtime")) return "float-runtime is not built";
-  const Shell st = Sh("bash " + kSrc + "/scripts/px4-sitl.sh status");
-  if (st.status != 0) return "no PX4 SITL build: " + st.out + " (scripts/px4-sitl.sh build makes it)";
-  if (Sh("unshare -n true").status != 0) return "network namespaces are not permitted here (unshare -n)";
-  return "";
-}
+std::string Px4Unavailable() { return test::Px4SitlUnavailable(); }
 
 // One flight for both tests of this file (the diagnosis reads the flight's log).
 struct Flight {
@@ -72,7 +52,7 @@ Flight& TheFlight() {
                          kData + "/vehicle.json --reference " + kData + "/hover-8-shape.csv --controller nlca " +
                          "--realtime --link dds --domain " + std::to_string(d) + " --json " + f.dir.file("fly.json") +
                          " --log " + f.dir.file("fly.csv");
-  f.run = Sh("bash " + kSrc + "/scripts/px4-sitl.sh run --domain " + std::to_string(d) + " --log " + f.dir.file("px4") +
+  f.run = Sh("bash " + test::Px4SitlScript() + " run --domain " + std::to_string(d) + " --log " + f.dir.file("px4") +
              " --timeout 90 -- " + rt);
   f.px4_log = test::ReadFile(f.dir.file("px4/px4.log"));
   const std::string text = test::ReadFile(f.dir.file("fly.json"));
