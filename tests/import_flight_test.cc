@@ -365,6 +365,35 @@ TEST(ImportFlight, TheCommandLineWritesNothingOnFailure) {
   EXPECT_TRUE(test::FileExists(d.file("out.csv")));
 }
 
+// In the air: from take-off (0.1 m above the ground it stood on, every rotor turning) to the
+// landing. A rotor at idle for 0.3 s while the vehicle stays up (a hard correction) is still in
+// the air; one that stops for 2 s while the vehicle is up is not; on the ground it never is.
+TEST(ImportFlight, InAirBridgesAMomentaryIdleRotorButNotALanding) {
+  CsvTable l;
+  std::vector<double> t, z, u1, u2;
+  for (int k = 0; k <= 1000; ++k) {  // 10 s at 100 Hz
+    const double s = k * 0.01;
+    t.push_back(s);
+    z.push_back(s < 1 || s > 9 ? 0.0 : 1.0);
+    const bool dip = s >= 3.0 && s < 3.3, stop = s >= 6.0 && s < 8.0;
+    u1.push_back(s < 0.5 || s > 9.5 ? 0.0 : 0.5);
+    u2.push_back(s < 0.5 || s > 9.5 || dip || stop ? 0.0 : 0.5);
+  }
+  l.add_column("t", t);
+  l.add_column("z", z);
+  l.add_column("u_m1", u1);
+  l.add_column("u_m2", u2);
+  l.line_of_row.assign(t.size(), 0);
+  const std::vector<bool> air = flightlog::InAir(l, {"u_m1", "u_m2"}, 0.05);
+  auto at = [&](double s) { return static_cast<bool>(air[static_cast<size_t>(std::lround(s * 100))]); };
+  EXPECT_FALSE(at(0.7));  // rotors on, still on the ground
+  EXPECT_TRUE(at(2.0));
+  EXPECT_TRUE(at(3.1));   // the dip
+  EXPECT_FALSE(at(7.0));  // 2 s stopped: not bridged
+  EXPECT_TRUE(at(8.5));
+  EXPECT_FALSE(at(9.2));  // landed
+}
+
 // The shared real flights: what the importers make of them must be physically consistent.
 TEST(ImportFlight, RealNanobenchFlightsAreConsistentWithPhysics) {
   const std::string shared = test::SharedDir();

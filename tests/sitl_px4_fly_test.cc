@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -93,6 +94,25 @@ TEST(Px4SitlFly, SihQuadrotorHoversFliesTheEightShapeLandsAndDisarms) {
   }
   ASSERT_GT(n, 1500);
   const double rmse = std::sqrt(sum / n);
+  // The hover before the 8-shape (t 3..8 s): no wind, no airspeed, so level but for the
+  // estimator's noise and the loop's own corrections (1-3 deg RMS in roll, 1 deg in pitch, over
+  // 7 flights with data/px4-sih-quadx's gains). A roll or pitch limit cycle (SIH's motor lag and
+  // the odometry's delay against too little rate damping: 6.9 deg RMS at 1.8 Hz with rate D
+  // 0.004) fails here.
+  const auto &qw = log.col("qw"), &qx = log.col("qx"), &qy = log.col("qy"), &qz = log.col("qz");
+  double roll2 = 0, pitch2 = 0;
+  int nh = 0;
+  for (size_t k = 0; k < log.rows(); ++k) {
+    if (ph[k] != 5 || t[k] < 3.0 || t[k] > 8.0) continue;
+    const double roll = std::atan2(2 * (qw[k] * qx[k] + qy[k] * qz[k]), 1 - 2 * (qx[k] * qx[k] + qy[k] * qy[k]));
+    const double pitch = std::asin(std::clamp(2 * (qw[k] * qy[k] - qz[k] * qx[k]), -1.0, 1.0));
+    roll2 += roll * roll, pitch2 += pitch * pitch, ++nh;
+  }
+  ASSERT_GT(nh, 300);
+  const double roll_deg = std::sqrt(roll2 / nh) * 180 / M_PI, pitch_deg = std::sqrt(pitch2 / nh) * 180 / M_PI;
+  std::printf("hover (t 3..8 s): roll %.1f deg RMS, pitch %.1f deg RMS\n", roll_deg, pitch_deg);
+  EXPECT_LT(roll_deg, 4.0);
+  EXPECT_LT(pitch_deg, 4.0);
   std::printf("PX4 SIH quadrotor, 8-shape (t 8..28 s): position RMSE %.0f mm, worst %.0f mm, |x| up to %.2f m; "
               "climbed to %.2f m; flight %.1f s; odometry %.1f Hz; latency p50/p99 %.0f/%.0f us\n",
               rmse * 1e3, worst * 1e3, xspan, zmax, j["flight_s"].get<double>(), j["odometry_rate_hz"].get<double>(),
@@ -102,7 +122,14 @@ TEST(Px4SitlFly, SihQuadrotorHoversFliesTheEightShapeLandsAndDisarms) {
   // The scenarios' failure criterion is 0.5 m; SIH's unmodelled drag (1 N at 1 m/s on 1 kg) is
   // what the geometric controller without L1 lags by.
   EXPECT_LT(rmse, 0.5);
-  EXPECT_LT(z.back(), 0.15);  // landed
+  // Landed: where the motors stop, the vehicle is near the ground it took off from (after that
+  // PX4's estimate is no evidence: with the motors off SIH's estimator drifts by metres).
+  const auto& u1 = log.col("u_m1");
+  size_t off = 0;
+  for (size_t k = 1; k < log.rows() && !off; ++k)
+    if (u1[k] == 0 && u1[k - 1] > 0 && t[k] > 28.0) off = k;
+  ASSERT_GT(off, 0u) << "the motors never stopped after the 8-shape";
+  EXPECT_LT(z[off], 0.15) << "motors stopped at t = " << t[off] << " s";
 }
 
 TEST(Px4SitlFly, DiagnoseFlightOnTheRuntimesLogFindsSihsDrag) {

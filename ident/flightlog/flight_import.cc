@@ -56,8 +56,24 @@ std::vector<bool> InAir(const CsvTable& log, const std::vector<std::string>& rot
     }
   }
   const double z0 = !log.has("z") ? std::nan("") : ground.empty() ? log.col("z")[0] : Median(ground);
-  for (size_t r = 0; r < n; ++r)
-    air[r] = on(r) && (std::isfinite(z0) ? log.col("z")[r] > z0 + 0.1 : t[r] >= t_on + 1 && t[r] <= t_off - 1);
+  const bool have_z = std::isfinite(z0);
+  auto high = [&](size_t r) { return have_z ? log.col("z")[r] > z0 + 0.1 : t[r] >= t_on + 1 && t[r] <= t_off - 1; };
+  for (size_t r = 0; r < n; ++r) air[r] = on(r) && high(r);
+  // A rotor that dips to idle for a moment while the vehicle stays up (a hard correction, an
+  // oscillation) has not landed: such gaps shorter than kDipS are in the air.
+  constexpr double kDipS = 1.0;
+  for (size_t r = 1; r < n;) {
+    if (air[r] || !air[r - 1]) {
+      ++r;
+      continue;
+    }
+    size_t e = r;
+    bool up = true;
+    while (e < n && !air[e]) up = up && high(e), ++e;
+    if (e < n && up && t[e] - t[r - 1] < kDipS)
+      for (size_t k = r; k < e; ++k) air[k] = true;
+    r = e;
+  }
   return air;
 }
 

@@ -79,7 +79,8 @@ bool ImportFlight(const std::string& format, std::string_view bytes, const std::
 FlightSummary Summarise(const CsvTable& log);
 // The rows in the air: every rotor command above min_command and, where the log has z, 0.1 m
 // above where it stood before the rotors first turned; without z, more than 1 s after they first
-// turn and before they last stop (take-off and landing left out).
+// turn and before they last stop (take-off and landing left out). A rotor at idle for under 1 s
+// while the vehicle stays up is a dip, not a landing: those rows are in the air.
 std::vector<bool> InAir(const CsvTable& log, const std::vector<std::string>& rotors, double min_command);
 std::string FormatSummary(const FlightSummary& s);
 
