@@ -386,7 +386,9 @@ TEST(DiagnoseFlight, APayloadIsAnEventWithItsMassAndOffset) {
   const FlightFinding* m = nullptr;
   for (const auto& f : d.findings)
     if (f.param.rfind("event:mass@3s", 0) == 0) m = &f;
-  ASSERT_TRUE(m) << FormatFlightDiagnosis(d);
+  std::string notes;
+  for (const auto& n : d.notes) notes += "  note: " + n + "\n";
+  ASSERT_TRUE(m) << FormatFlightDiagnosis(d) << notes;
   EXPECT_NEAR(m->value, 0.1, 0.01);  // 100 g at t = 3 s
   EXPECT_TRUE(m->plant_keys.empty());  // a world change, not a plant key
 }

@@ -79,6 +79,70 @@ void CheckSigma(const CsvTable& log, const FlightReplay& r, const FlightDiagnose
   }
 }
 
+long BlockOf(double t, double t0, double block_s, double phase) {
+  return static_cast<long>(std::floor((t - t0) / block_s + phase));
+}
+bool HeldOutBlock(long b) { return std::popcount(static_cast<unsigned long>(b)) % 2 == 1; }
+
+// Where the held-out blocks start, as a fraction of a block: the first of 0, 1/4, 1/2, 3/4 that
+// leaves every excitation (each axis of the measured wrench, the rates, the airspeed; energy
+// about the mean) at least kMinShare on each side, else the one whose worst split is best. A
+// manoeuvre flown once and shorter than a block (a pitch transition: under 15 % of its pitch
+// rate fitted) would otherwise be only fitted or only held out: a cause it alone reveals then
+// has nothing to be fitted on, or no held-out gain. Only a lopsided split moves the blocks (a
+// transient such as the sink after a payload, 18 % on one side, does not): elsewhere the
+// Thue-Morse order stands. Says so in the notes when the blocks moved.
+double BalancedFolds(const FlightReplay& r, double t0, double block_s, double warmup_s, std::vector<std::string>* notes) {
+  constexpr double kMinShare = 0.15;
+  static const char* kSignal[12] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz", "wx", "wy", "wz", "airspeed_x", "airspeed_y", "airspeed_z"};
+  const int n = r.n;
+  auto signal = [&](int k, int s) { return s < 6 ? r.measured(k, s) : s < 9 ? r.rates(k, s - 6) : r.airspeed_body(k, s - 9); };
+  double mean[12] = {};
+  int used = 0;
+  for (int k = 0; k < n; ++k) {
+    if (r.t[k] - t0 < warmup_s) continue;
+    ++used;
+    for (int s = 0; s < 12; ++s) mean[s] += signal(k, s);
+  }
+  if (used == 0) return 0.0;
+  for (double& m : mean) m /= used;
+  auto worst = [&](double phase, int* which) {
+    double held[12] = {}, all[12] = {};
+    for (int k = 0; k < n; ++k) {
+      if (r.t[k] - t0 < warmup_s) continue;
+      const bool h = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase));
+      for (int s = 0; s < 12; ++s) {
+        const double e = std::pow(signal(k, s) - mean[s], 2);
+        all[s] += e;
+        if (h) held[s] += e;
+      }
+    }
+    double w = 0.5;
+    *which = 0;
+    for (int s = 0; s < 12; ++s) {
+      if (!(all[s] > 0)) continue;
+      const double share = std::min(held[s], all[s] - held[s]) / all[s];
+      if (share < w) w = share, *which = s;
+    }
+    return w;
+  };
+  int which0 = 0;
+  const double w0 = worst(0.0, &which0);
+  if (w0 >= kMinShare) return 0.0;
+  double best = 0.0, best_w = w0;
+  for (double phase : {0.25, 0.5, 0.75}) {
+    int which = 0;
+    const double w = worst(phase, &which);
+    if (w > best_w + 1e-9) best = phase, best_w = w;
+    if (w >= kMinShare) break;
+  }
+  if (best != 0.0 && notes)
+    notes->push_back("held-out blocks start " + Fmt(best * block_s) + " s later than the flight's first block: with them at the start, " +
+                     kSignal[which0] + " was " + Fmt(100 * w0) + " % on one side (now every excitation at least " +
+                     Fmt(100 * best_w) + " % on each)");
+  return best;
+}
+
 }  // namespace
 
 bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
@@ -98,8 +162,8 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   // A short flight (a crash, a short manoeuvre) in shorter blocks, at least eight of them, but
   // never below 0.5 s (the low-pass kernel's edges take 0.1 s of each).
   const double block_s = std::clamp((r.t.back() - t0) / 8, std::min(0.5, opt.block_s), opt.block_s);
-  for (int k = 0; k < n; ++k)
-    d.heldout[k] = std::popcount(static_cast<unsigned long>(std::floor((r.t[k] - t0) / block_s))) % 2 == 1;
+  const double phase = BalancedFolds(r, t0, block_s, opt.warmup_s, &d.notes);
+  for (int k = 0; k < n; ++k) d.heldout[k] = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase));
   FlightRows rows;
   // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
   // nor held out.
@@ -120,7 +184,7 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
       rows.train.push_back(k);
       continue;
     }
-    const long b = static_cast<long>(std::floor((r.t[k] - t0) / block_s));
+    const long b = BlockOf(r.t[k], t0, block_s, phase);
     if (!block_index.count(b)) block_index[b] = static_cast<int>(block_index.size());
     rows.held.push_back(k);
     rows.held_block.push_back(block_index[b]);
