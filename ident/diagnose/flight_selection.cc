@@ -75,6 +75,42 @@ std::string Names(const std::vector<FlightHypothesis>& ps, const std::vector<int
   return s;
 }
 
+// An event is a change at one instant: named only where it beats, on the flight's own data,
+// the slow drift it can be mistaken for (a battery sagging, a motor warming): the same axis
+// following the time or the battery voltage, in its place in the combination M + event. True
+// with *why empty when it does (or P is no event); *why says which drift is as good otherwise.
+bool DistinctFromDrift(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
+                       const FlightDiagnoseOptions& opt, const CauseFit& M, int h, const CauseFit& with_event, double log_n,
+                       std::string* why, std::string* error) {
+  why->clear();
+  const FlightHypothesis& P = ps[h];
+  if (P.id.rfind("event:", 0) != 0) return true;
+  int axis = 0;
+  for (int a = 1; a < 6; ++a)
+    if (P.S.col(a).squaredNorm() > P.S.col(axis).squaredNorm()) axis = a;
+  for (const char* cond : {"t", "vbat"}) {
+    const std::string id = std::string("condition:") + cond + ":" + kFlightAxis[axis];
+    int g = -1;
+    for (size_t i = 0; i < ps.size() && g < 0; ++i)
+      if (ps[i].id == id) g = static_cast<int>(i);
+    if (g < 0) continue;
+    std::vector<int> hyp = M.hyp;
+    std::vector<double> init = M.size;
+    hyp.push_back(g);
+    init.push_back(0.0);
+    CauseFit alt;
+    if (!SizeOnReplay(ctx, ps, rows, hyp, init, &alt, error)) return false;
+    double dl = 0;
+    if (AsGood(with_event, alt, rows, opt.engine.ambiguity_log_ratio,
+               log_n * (Parameters(ps, alt.hyp) - Parameters(ps, with_event.hyp)), &dl)) {
+      *why = std::string("a drift of ") + kFlightAxis[axis] + " with " + (std::string(cond) == "t" ? "time" : "the battery voltage") +
+             " (" + id + ") explains the flight as well (a world change at one instant and a slow drift: no payload is claimed)";
+      return true;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
@@ -206,7 +242,14 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       for (size_t j = 0; j < f.size.size(); ++j) zero |= std::abs(f.size[j]) < kSignificant * f.se[j];
       if (zero) continue;
       const double e = Evidence(M, f, rows, log_n * (Parameters(ps, f.hyp) - Parameters(ps, M.hyp)));
-      if (e > e_best) e_best = e, best_more = std::move(f);
+      if (e <= e_best) continue;
+      std::string drift;
+      if (!DistinctFromDrift(ctx, ps, rows, opt, M, h, f, log_n, &drift, error)) return false;
+      if (!drift.empty()) {
+        d->notes.push_back(ps[h].id + " is not named: " + drift);
+        continue;
+      }
+      e_best = e, best_more = std::move(f);
     }
     // What the added cause itself does in the combination: the combination without it, at the
     // combination's sizes (the others' sizes move too when it is added).
