@@ -270,6 +270,18 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
       if (c >= 0 && std::find(q.inputs.begin(), q.inputs.end(), c) != q.inputs.end()) q.scalable.push_back(c);
     }
     q.time = q.index_of_name(opt.time_column);
+    if (q.time < 0 && n > 2) {
+      // No time column: the rows are in measurement order, and that order stands in for time in
+      // the drift hypotheses (a battery sagging, a motor warming along the log). Without it a
+      // sweep up and then down confounds the direction of approach with the drift unseen.
+      const int c = static_cast<int>(q.x.cols());
+      q.names.push_back("row");
+      q.units.push_back("rows");
+      q.words.push_back("the row's place in the log (it has no '" + opt.time_column + "' column)");
+      q.x.conservativeResize(n, c + 1);
+      for (int r = 0; r < n; ++r) q.x(r, c) = r;
+      q.time = c;
+    }
     if (composed) {
       // sign(d) and |d| of each odd deflection as columns, so that both parts' odd terms are
       // ordinary products: sign(d) * P(|d|) = sgn_d * P(abs_d). No input of their own.

@@ -208,6 +208,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
     const int t = p->time;
     const std::string tn = p->names[t];
     const double t0 = p->x.col(t).minCoeff(), dur = p->x.col(t).maxCoeff() - t0;
+    const std::string tu = static_cast<size_t>(t) < p->units.size() && !p->units[t].empty() ? p->units[t] : "s";
     Hypothesis d;
     d.family = Family::kDrift;
     d.id = "drift:" + tn;
@@ -221,7 +222,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
       const double tau = std::max(frac * dur, 1e-9);
       Eigen::VectorXd w(n);
       for (int r = 0; r < n; ++r) w[r] = 1.0 - std::exp(-(p->x(r, t) - t0) / tau);
-      const std::string name = "warmup_" + tn + "_" + FmtG(std::round(tau)) + "s";
+      const std::string name = "warmup_" + tn + "_" + FmtG(std::round(tau)) + (tu == "s" ? "s" : "");
       const int c = add_column(name, "1", "1 - exp(-(" + tn + " - " + FmtG(t0) + ")/" + FmtG(tau) + ")", t, w);
       Hypothesis h;
       h.family = Family::kDrift;
@@ -229,7 +230,7 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
       h.vars = {t};
       h.terms = {{odd_wrap({{c, 1}}), 1.0}};
       h.form = FormatFactors(*p, h.terms[0].factors) + " (" + name + " = 1 - exp(-(" + tn + " - t0)/" + FmtG(tau) + " s))";
-      h.cause = "a warm-up of " + p->component + " with time constant " + FmtG(tau) + " s";
+      h.cause = "a warm-up of " + p->component + " with time constant " + FmtG(tau) + " " + tu;
       h.needs_control = true;
       hs.push_back(h);
     }
