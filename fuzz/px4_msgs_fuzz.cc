@@ -36,13 +36,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // A copy of exactly the remaining bytes, so ASan sees any read past the end.
   std::vector<uint8_t> payload(data + 1, data + size);
   const uint8_t* p = payload.empty() ? nullptr : payload.data();
-  switch (data[0] % 6) {
+  switch (data[0] % 7) {
     case 0: RoundTrip<flt::px4::OffboardControlMode>(p, payload.size()); break;
     case 1: RoundTrip<flt::px4::VehicleCommand>(p, payload.size()); break;
     case 2: RoundTrip<flt::px4::ActuatorMotors>(p, payload.size()); break;
     case 3: RoundTrip<flt::px4::ActuatorServos>(p, payload.size()); break;
     case 4: RoundTrip<flt::px4::VehicleOdometry>(p, payload.size()); break;
     case 5: RoundTrip<flt::px4::VehicleStatus>(p, payload.size()); break;
+    case 6: RoundTrip<flt::px4::VehicleThrustSetpoint>(p, payload.size()); break;
   }
   return 0;
 }

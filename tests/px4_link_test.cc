@@ -74,6 +74,16 @@ TEST(Px4Link, BothEndsTalkOnLoopback) {
   ASSERT_TRUE(WaitFor([&] { return peer->PollServos(&se); }));
   EXPECT_FLOAT_EQ(se.control[0], 0.2f);  // 9 / 45
   EXPECT_FLOAT_EQ(se.control[3], 1.0f);
+  // The collective thrust for PX4's land detector: the mean of the two motors that are on,
+  // upward (-z, FRD), stamped as the motors.
+  int on = 0;
+  for (float c : mo.control) on += std::isfinite(c);
+  EXPECT_EQ(on, 2);
+  VehicleThrustSetpoint th;
+  ASSERT_TRUE(WaitFor([&] { return peer->PollThrustSetpoint(&th); }));
+  EXPECT_FLOAT_EQ(th.xyz[2], -0.375f);
+  EXPECT_EQ(th.xyz[0], 0.0f);
+  EXPECT_EQ(th.timestamp_sample, 66u);
 
   // PX4 -> runtime: odometry (NED -> ours) and status.
   LinkOdometry truth;

@@ -121,6 +121,26 @@ TEST(Px4Msgs, ActuatorServosLayout) {
   EXPECT_EQ(At<float>(b, 16 + 28), m.control[7]);
 }
 
+TEST(Px4Msgs, VehicleThrustSetpointLayout) {
+  // ts@0 ts_sample@8 xyz[3]@16..27: 28 bytes (PX4 v1.15.4's ucdr_topic_size_vehicle_thrust_setpoint).
+  VehicleThrustSetpoint m;
+  m.timestamp = 0x0102030405060708ull;
+  m.timestamp_sample = 42;
+  m.xyz = {0.0f, 0.25f, -0.6f};
+  std::vector<uint8_t> b(64);
+  ASSERT_EQ(Encode(m, b.data(), b.size()), kVehicleThrustSetpointSize);
+  EXPECT_EQ(kVehicleThrustSetpointSize, 4u + 28u);
+  EXPECT_EQ(At<uint64_t>(b, 0), m.timestamp);
+  EXPECT_EQ(At<uint64_t>(b, 8), 42u);
+  EXPECT_EQ(At<float>(b, 20), 0.25f);
+  EXPECT_EQ(At<float>(b, 24), -0.6f);
+  VehicleThrustSetpoint d;
+  ASSERT_TRUE(Decode(b.data(), kVehicleThrustSetpointSize, &d));
+  EXPECT_EQ(d.xyz, m.xyz);
+  EXPECT_FALSE(Decode(b.data(), kVehicleThrustSetpointSize - 1, &d));
+  EXPECT_EQ(Encode(m, b.data(), kVehicleThrustSetpointSize - 1), 0u);
+}
+
 TEST(Px4Msgs, VehicleOdometryLayout) {
   // ts@0 ts_sample@8 pose_frame@16 (pad) position[3]@20 q[4]@32 velocity_frame@48 (pad)
   // velocity@52 angular_velocity@64 position_variance@76 orientation_variance@88

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -299,8 +300,8 @@ using SlotListener = ReaderListener<T>;
 // commands queue (8; a full queue refuses the command, the loop repeats it).
 class Outbox {
  public:
-  Outbox(dds::DataWriter* hb, dds::DataWriter* cmd, dds::DataWriter* mo, dds::DataWriter* se)
-      : hb_w_(hb), cmd_w_(cmd), mo_w_(mo), se_w_(se), thread_([this] { Run(); }) {}
+  Outbox(dds::DataWriter* hb, dds::DataWriter* cmd, dds::DataWriter* mo, dds::DataWriter* se, dds::DataWriter* thr)
+      : hb_w_(hb), cmd_w_(cmd), mo_w_(mo), se_w_(se), thr_w_(thr), thread_([this] { Run(); }) {}
   ~Outbox() {
     {
       std::lock_guard<std::mutex> g(mu_);
@@ -358,13 +359,27 @@ class Outbox {
       if (do_act) {  // actuators first: they are what the vehicle waits for
         mo_w_->write(&mo);
         se_w_->write(&se);
+        VehicleThrustSetpoint th = CollectiveOf(mo);
+        thr_w_->write(&th);
       }
       if (do_hb) hb_w_->write(&hb);
       for (int i = 0; i < n; ++i) cmd_w_->write(&cmds[i]);
       lk.lock();
     }
   }
-  dds::DataWriter *hb_w_, *cmd_w_, *mo_w_, *se_w_;
+  // The mean of the motors' commands (the rotors that are on), up along -z.
+  static VehicleThrustSetpoint CollectiveOf(const ActuatorMotors& mo) {
+    VehicleThrustSetpoint th;
+    th.timestamp = mo.timestamp;
+    th.timestamp_sample = mo.timestamp_sample;
+    float sum = 0;
+    int n = 0;
+    for (float c : mo.control)
+      if (std::isfinite(c)) sum += c, ++n;
+    th.xyz[2] = n > 0 ? -sum / static_cast<float>(n) : 0.0f;
+    return th;
+  }
+  dds::DataWriter *hb_w_, *cmd_w_, *mo_w_, *se_w_, *thr_w_;
   std::mutex mu_;
   std::condition_variable cv_;
   bool stop_ = false, hb_pending_ = false, act_pending_ = false;
@@ -394,8 +409,11 @@ class Px4DdsLink final : public VehicleLink {
     command_ = offboard_ ? node_->AddWriter<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v, true, &wl_[1], error) : nullptr;
     motors_ = command_ ? node_->AddWriter<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v, false, &wl_[2], error) : nullptr;
     servos_ = motors_ ? node_->AddWriter<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v, false, &wl_[3], error) : nullptr;
-    if (!servos_) return false;
-    outbox_ = std::make_unique<Outbox>(offboard_, command_, motors_, servos_);
+    // Not required for the link to be up (an older flight stack, or float-sim sitl built before
+    // it read it): PX4 v1.15 and v1.16 subscribe to it.
+    thrust_ = servos_ ? node_->AddWriter<VehicleThrustSetpoint>(kVehicleThrustSetpointTopic, kVehicleThrustSetpointSize, v, false, &thrust_wl_, error) : nullptr;
+    if (!thrust_) return false;
+    outbox_ = std::make_unique<Outbox>(offboard_, command_, motors_, servos_, thrust_);
     if (!node_->AddReader<VehicleOdometry>(kVehicleOdometryTopic, kVehicleOdometrySize, v, &odom_l_, 1, error)) return false;
     // The status topic of the release asked for, or both (the release is the one PX4 publishes).
     for (int i = 0; i < 2; ++i) {
@@ -532,8 +550,9 @@ class Px4DdsLink final : public VehicleLink {
         status_.Store(m);
       }}};
   WriterListener wl_[4];
+  WriterListener thrust_wl_;
   std::unique_ptr<Node> node_;
-  dds::DataWriter *offboard_ = nullptr, *command_ = nullptr, *motors_ = nullptr, *servos_ = nullptr;
+  dds::DataWriter *offboard_ = nullptr, *command_ = nullptr, *motors_ = nullptr, *servos_ = nullptr, *thrust_ = nullptr;
   std::unique_ptr<Outbox> outbox_;
 };
 
@@ -552,7 +571,8 @@ class FlightStackPeer final : public Px4FlightStackPeer {
     return node_->AddReader<OffboardControlMode>(kOffboardControlModeTopic, kOffboardControlModeSize, v_, &off_l_, 4, error) &&
            node_->AddReader<VehicleCommand>(kVehicleCommandTopic, kVehicleCommandSize, v_, &cmd_l_, 16, error) &&
            node_->AddReader<ActuatorMotors>(kActuatorMotorsTopic, kActuatorMotorsSize, v_, &mot_l_, 1, error) &&
-           node_->AddReader<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v_, &srv_l_, 1, error);
+           node_->AddReader<ActuatorServos>(kActuatorServosTopic, kActuatorServosSize, v_, &srv_l_, 1, error) &&
+           node_->AddReader<VehicleThrustSetpoint>(kVehicleThrustSetpointTopic, kVehicleThrustSetpointSize, v_, &thr_l_, 1, error);
   }
   bool RuntimeMatched() const noexcept override {
     return off_l_.matched.load() > 0 && wl_[0].matched.load() > 0;
@@ -563,6 +583,7 @@ class FlightStackPeer final : public Px4FlightStackPeer {
   bool PollCommand(VehicleCommand* m) noexcept override { return cmds_.Pop(m); }
   bool PollMotors(ActuatorMotors* m, uint64_t* rx) noexcept override { return mot_.Take(m, rx); }
   bool PollServos(ActuatorServos* m) noexcept override { return srv_.Take(m); }
+  bool PollThrustSetpoint(VehicleThrustSetpoint* m) noexcept override { return thr_.Take(m); }
   bool PublishOdometry(const VehicleOdometry& m) noexcept override {
     return odom_w_->write(const_cast<VehicleOdometry*>(&m));
   }
@@ -580,6 +601,8 @@ class FlightStackPeer final : public Px4FlightStackPeer {
   ReaderListener<VehicleCommand> cmd_l_{[this](const VehicleCommand& c) { cmds_.Push(c); }};
   SlotListener<ActuatorMotors> mot_l_{StoreInto(&mot_)};
   SlotListener<ActuatorServos> srv_l_{StoreInto(&srv_)};
+  Slot<VehicleThrustSetpoint> thr_;
+  SlotListener<VehicleThrustSetpoint> thr_l_{StoreInto(&thr_)};
   WriterListener wl_[2];
   std::unique_ptr<Node> node_;
   dds::DataWriter *odom_w_ = nullptr, *status_w_ = nullptr;

@@ -67,6 +67,8 @@ class Px4FlightStackPeer {
   // The newest motors / servos since the last call (each independently).
   virtual bool PollMotors(ActuatorMotors* m, uint64_t* received_us) noexcept = 0;
   virtual bool PollServos(ActuatorServos* m) noexcept = 0;
+  // The newest collective thrust the runtime announced (for PX4's land detector).
+  virtual bool PollThrustSetpoint(VehicleThrustSetpoint* m) noexcept = 0;
   virtual bool PublishOdometry(const VehicleOdometry& m) noexcept = 0;
   virtual bool PublishStatus(const VehicleStatus& m) noexcept = 0;
 };

@@ -223,6 +223,25 @@ bool Decode(const uint8_t* buf, size_t len, ActuatorServos* m) noexcept {
   return true;
 }
 
+size_t Encode(const VehicleThrustSetpoint& m, uint8_t* buf, size_t cap) noexcept {
+  Writer w(buf, cap);
+  w.Put(m.timestamp);
+  w.Put(m.timestamp_sample);
+  w.PutArray(m.xyz);
+  return w.Done();
+}
+
+bool Decode(const uint8_t* buf, size_t len, VehicleThrustSetpoint* m) noexcept {
+  Reader r(buf, len);
+  VehicleThrustSetpoint a;
+  a.timestamp = r.Get<uint64_t>();
+  a.timestamp_sample = r.Get<uint64_t>();
+  r.GetArray(&a.xyz);
+  if (!r.ok()) return false;
+  *m = a;
+  return true;
+}
+
 size_t Encode(const VehicleOdometry& m, uint8_t* buf, size_t cap) noexcept {
   Writer w(buf, cap);
   w.Put(m.timestamp);

@@ -1,13 +1,15 @@
 #pragma once
-// The six PX4 uORB messages the runtime exchanges with PX4 over uXRCE-DDS, and their byte
+// The seven PX4 uORB messages the runtime exchanges with PX4 over uXRCE-DDS, and their byte
 // layout on the wire: XCDR1 (plain CDR), little-endian, a 4-byte encapsulation header
 // {0x00, 0x01, 0x00, 0x00} and every field aligned to its own size counted from the end of
-// that header. Hand-written (no fastddsgen, no exceptions): the six messages have fixed sizes,
+// that header. Hand-written (no fastddsgen, no exceptions): the messages have fixed sizes,
 // and a decoder that only ever reads inside the buffer it was given is easy to fuzz.
 //
 // Layouts, checked against the .msg files of the releases we support (docs/px4.md):
-//   OffboardControlMode, ActuatorMotors, ActuatorServos, VehicleOdometry: the same in PX4
-//     v1.15 and v1.16 (msg/ and msg/versioned/, MESSAGE_VERSION 0).
+//   OffboardControlMode, ActuatorMotors, ActuatorServos, VehicleOdometry,
+//     VehicleThrustSetpoint: the same in PX4 v1.15 and v1.16 (msg/ and msg/versioned/,
+//     MESSAGE_VERSION 0). VehicleThrustSetpoint as v1.15.4's generated ucdr serializer writes
+//     it (28 bytes; no golden vector yet: tests/px4_msgs_test.cc checks the offsets).
 //   VehicleCommand: v1.15 and v1.16 both carry `uint16 source_component` (mode executors, since
 //     the non-versioned msg/VehicleCommand.msg that has COMPONENT_MODE_EXECUTOR_START = 1000);
 //     v1.14 had uint8. Px4CommandLayout keeps both so a v1.14-era agent can be named, but
@@ -73,6 +75,17 @@ struct ActuatorServos {
 };
 inline constexpr size_t kActuatorServosSize = kEncapsulationBytes + 48;
 
+// The collective thrust the runtime commands, for PX4's land detector only: in offboard
+// direct_actuator PX4's own controllers publish none, and v1.15's multicopter land detector then
+// reads "low throttle" and can declare a hovering vehicle landed and auto-disarm it (PX4 issue
+// 26839, fixed after v1.15.4). PX4's control allocation is off in direct_actuator, so nothing
+// else acts on it.
+struct VehicleThrustSetpoint {
+  uint64_t timestamp = 0, timestamp_sample = 0;
+  std::array<float, 3> xyz{};  // normalised thrust along FRD body x, y, z: [-1, 1] (up is -z)
+};
+inline constexpr size_t kVehicleThrustSetpointSize = kEncapsulationBytes + 28;
+
 inline constexpr uint8_t kPoseFrameNed = 1;
 inline constexpr uint8_t kVelocityFrameNed = 1;
 struct VehicleOdometry {
@@ -134,6 +147,7 @@ size_t Encode(const VehicleCommand& m, uint8_t* buf, size_t cap,
               Px4CommandLayout layout = Px4CommandLayout::kSourceComponentU16) noexcept;
 size_t Encode(const ActuatorMotors& m, uint8_t* buf, size_t cap) noexcept;
 size_t Encode(const ActuatorServos& m, uint8_t* buf, size_t cap) noexcept;
+size_t Encode(const VehicleThrustSetpoint& m, uint8_t* buf, size_t cap) noexcept;
 size_t Encode(const VehicleOdometry& m, uint8_t* buf, size_t cap) noexcept;
 size_t Encode(const VehicleStatus& m, Px4Version v, uint8_t* buf, size_t cap) noexcept;
 
@@ -142,6 +156,7 @@ bool Decode(const uint8_t* buf, size_t len, VehicleCommand* m,
             Px4CommandLayout layout = Px4CommandLayout::kSourceComponentU16) noexcept;
 bool Decode(const uint8_t* buf, size_t len, ActuatorMotors* m) noexcept;
 bool Decode(const uint8_t* buf, size_t len, ActuatorServos* m) noexcept;
+bool Decode(const uint8_t* buf, size_t len, VehicleThrustSetpoint* m) noexcept;
 bool Decode(const uint8_t* buf, size_t len, VehicleOdometry* m) noexcept;
 bool Decode(const uint8_t* buf, size_t len, VehicleStatus* m) noexcept;  // either release, by length
 
@@ -158,6 +173,8 @@ inline constexpr TopicNames kActuatorMotorsTopic{"rt/fmu/in/actuator_motors",
                                                  "px4_msgs::msg::dds_::ActuatorMotors_"};
 inline constexpr TopicNames kActuatorServosTopic{"rt/fmu/in/actuator_servos",
                                                  "px4_msgs::msg::dds_::ActuatorServos_"};
+inline constexpr TopicNames kVehicleThrustSetpointTopic{"rt/fmu/in/vehicle_thrust_setpoint",
+                                                       "px4_msgs::msg::dds_::VehicleThrustSetpoint_"};
 inline constexpr TopicNames kVehicleOdometryTopic{"rt/fmu/out/vehicle_odometry",
                                                   "px4_msgs::msg::dds_::VehicleOdometry_"};
 TopicNames VehicleStatusTopic(Px4Version v);  // rt/fmu/out/vehicle_status[_v1]
