@@ -6,9 +6,12 @@
 //     received by PX4, disarm at the end, summary success; once per cycle trigger (clock and
 //     odometry), with the odometry rate and the odometry-to-command latency of both printed;
 //     --px4 1.16 against this v1.15 is refused naming the topic it lacks.
-//   - Failsafe round: PX4 leaves offboard (Hold), PX4 disarms by itself (auto preflight disarm,
-//     10 s armed on the ground), the runtime stops sending (frozen for 2 s: PX4's offboard-loss
-//     failsafe acts after COM_OF_LOSS_T); each time the runtime stops commanding and names it.
+//   - Failsafe round: PX4 leaves offboard (Hold), PX4 disarms (its commander, forced: what a
+//     ground station's or an operator's disarm is), the runtime stops sending (frozen for 2 s:
+//     PX4's offboard-loss failsafe acts after COM_OF_LOSS_T); each time the runtime stops
+//     commanding and names it. (PX4's auto preflight disarm, 10 s armed on the ground, no longer
+//     comes: the runtime reports its throttle on vehicle_thrust_setpoint, so PX4's land detector
+//     sees 60 % and "Takeoff detected"; float-sim sitl's tests keep that case.)
 // The FLOAT's own vehicle parameters drive two of the SIH quadrotor's motors: not enough thrust
 // to lift it, so it stays on the ground (0.84 m below PX4's local origin, as PX4 SIH puts it),
 // which is what these checks need; flying the SIH quadrotor is sitl_px4_fly_test.cc.
@@ -189,8 +192,10 @@ TEST(Px4SitlE2e, FailsafeRound) {
       "for i in $(seq 100); do grep -q 'Armed by external' \"$PX4_SITL_LOG\" && break; sleep 0.1; done\n"
       "sleep 3; \"$PX4_SITL_BIN/px4-commander\" mode auto:loiter; wait $rt\n"
       "sleep 1; \"$PX4_SITL_BIN/px4-commander\" disarm -f; sleep 1\n" +
-      // 2. PX4 disarms by itself: armed on the ground, no take-off within COM_DISARM_PRFLT.
-      Runtime(params, dom + " --duration 30 --json auto.json") + " > auto.out 2>&1\nsleep 1\n" +
+      // 2. PX4 disarms 3 s into the flight (its commander, forced).
+      Runtime(params, dom + " --duration 30 --json auto.json") + " > auto.out 2>&1 &\nrt=$!\n" +
+      "for i in $(seq 100); do [ \"$(grep -c 'Armed by external' \"$PX4_SITL_LOG\")\" -gt 1 ] && break; sleep 0.1; done\n"
+      "sleep 3; \"$PX4_SITL_BIN/px4-commander\" disarm -f; wait $rt\nsleep 1\n" +
       // 3. The runtime stops sending for 2 s (> COM_OF_LOSS_T = 1 s): PX4's offboard-loss failsafe.
       Runtime(params, dom + " --duration 30 --json loss.json") + " > loss.out 2>&1 &\nrt=$!\n" +
       "for i in $(seq 100); do [ \"$(grep -c 'Armed by external' \"$PX4_SITL_LOG\")\" -gt 2 ] && break; sleep 0.1; done\n"
@@ -213,9 +218,12 @@ TEST(Px4SitlE2e, FailsafeRound) {
   EXPECT_NEAR(hold.value("t_detect_s", 0.0), 3.0, 1.0);
   const nlohmann::json autod = first_failsafe("auto");
   EXPECT_EQ(autod.value("kind", ""), "flight-stack-disarmed") << autod.dump();
-  EXPECT_EQ(autod.value("disarm_reason", -1), 7);  // auto_disarm_preflight
-  EXPECT_NEAR(autod.value("t_detect_s", 0.0), 10.0, 1.0);  // COM_DISARM_PRFLT after arming
-  EXPECT_TRUE(Contains(px4, "Disarmed by auto preflight disarming")) << px4;
+  EXPECT_EQ(autod.value("disarm_reason", -1), 3);  // command_internal
+  EXPECT_NEAR(autod.value("t_detect_s", 0.0), 3.0, 1.0);
+  size_t internal = 0;  // round 1 ends with one too
+  for (size_t at = px4.find("Disarmed by internal command"); at != std::string::npos; at = px4.find("Disarmed by internal command", at + 1))
+    ++internal;
+  EXPECT_GE(internal, 2u) << px4;
   // Frozen 2 s: PX4's offboard-loss failsafe took over (Position mode, failsafe flag; the
   // user's intention still offboard). The resumed runtime sees the link as lost first (its last
   // status is 2 s old) or PX4's mode; either way it stops, and it does not disarm PX4.
@@ -231,7 +239,7 @@ TEST(Px4SitlE2e, FailsafeRound) {
     const nlohmann::json j = ReadJson(dir.file(std::string(name) + ".json"));
     EXPECT_EQ(j.value("status", ""), "failsafe") << name;
   }
-  std::printf("PX4 failsafe round: hold -> %s at %.2f s; auto disarm -> %s at %.2f s; offboard loss -> %s (%s)\n",
+  std::printf("PX4 failsafe round: hold -> %s at %.2f s; PX4's disarm -> %s at %.2f s; offboard loss -> %s (%s)\n",
               hold.value("kind", "?").c_str(), hold.value("t_detect_s", 0.0), autod.value("kind", "?").c_str(),
               autod.value("t_detect_s", 0.0), kind.c_str(), loss.value("detail", "?").c_str());
 }

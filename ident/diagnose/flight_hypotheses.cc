@@ -388,6 +388,11 @@ bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, 
       h.S(k, 3 + j) = -(r.predicted(k, 3 + j) - gyro[j]) / J;  // predicted: already low-passed
     }
     h.smoothed = true;
+    // The column is the derivative at c = 0: the replay's residual moves as -c / (J + c) of the
+    // torque, so a change of half of J sized by it alone comes out a third low, and one
+    // Gauss-Newton step from there still 15-20 % low (the battery's "size off"). Sized on the
+    // replay, with Gauss-Newton iterated to convergence.
+    h.iterate = true;
     h.apply = [j](sim::PlantParams* q, double c) {
       q->body.inertia(j, j) = std::max(std::min(1e-5, 0.5 * q->body.inertia(j, j)), q->body.inertia(j, j) + c);
     };

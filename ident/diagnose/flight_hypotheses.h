@@ -35,6 +35,7 @@ struct FlightHypothesis {
   std::function<void(sim::PlantParams*, double)> apply;  // the plant with the change c
   bool nonlinear = false;          // S is a secant: the size is refined on the replay
   bool smoothed = false;           // S already went through the replay's low-pass
+  bool iterate = false;            // linear S is the derivative at c = 0 only: on the replay, iterate
   bool InBounds(double c) const { return c >= lo && c <= hi; }
 };
 

@@ -24,7 +24,9 @@ bool RefineNonlinear(const FlightContext& ctx, const std::vector<FlightHypothesi
     FlightReplay rr;
     if (!ReplayFlight(ctx.log, q, &rr, error, r.smooth_hz)) return false;
     out->resize(nt);
-    for (int i = 0; i < nt; ++i) (*out)[i] = rr.predicted(train[i], ax) - r.predicted(train[i], ax);
+    // What the change explains: the fall of the residual (for a lag the prediction moves; for an
+    // inertia the measured torque, J dw/dt, does).
+    for (int i = 0; i < nt; ++i) (*out)[i] = r.residual(train[i], ax) - rr.residual(train[i], ax);
     return true;
   };
   for (int it = 0; it < 6; ++it) {
@@ -177,7 +179,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (int j = 0; j < m; ++j) {
     const FlightHypothesis& P = ps[hyp[j]];
     c[j] = std::clamp(init[j], P.lo, P.hi);
-    any_nonlinear |= P.nonlinear;
+    any_nonlinear |= P.nonlinear || P.iterate;
   }
   double sw[6];
   for (int a = 0; a < 6; ++a) sw[a] = 1.0 / rows.scale[a];
