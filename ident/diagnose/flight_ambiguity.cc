@@ -82,4 +82,17 @@ bool AsGood(const CauseFit& chosen, const CauseFit& alt, const FlightRows& rows,
   return true;
 }
 
+FlightFinding FindingOf(const FlightHypothesis& P, const char* axis, double value, double se) {
+  FlightFinding ff;
+  ff.axis = axis;
+  ff.param = P.id;
+  ff.plant_keys = P.keys;
+  ff.cause = P.cause;
+  ff.law = P.law;
+  ff.unit = P.unit;
+  ff.value = value;
+  ff.se = se;
+  return ff;
+}
+
 }  // namespace flt::diagnose

@@ -38,4 +38,8 @@ std::string RuledOutByAxis(const FlightHypothesis& P, const Eigen::MatrixXd& S, 
 bool AsGood(const CauseFit& chosen, const CauseFit& alt, const FlightRows& rows, double log_ratio, double price,
             double* delta_loglik);
 
+// The finding a hypothesis makes on one axis, its size and standard error: the fields it
+// carries from the hypothesis (the engine's part is the caller's).
+FlightFinding FindingOf(const FlightHypothesis& P, const char* axis, double value, double se);
+
 }  // namespace flt::diagnose

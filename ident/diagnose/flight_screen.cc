@@ -116,15 +116,7 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
                              "): not a finding; the cause is something the dictionary lacks");
           continue;
         }
-        FlightFinding ff;
-        ff.axis = kFlightAxis[ax];
-        ff.param = P.id;
-        ff.plant_keys = P.keys;
-        ff.cause = P.cause;
-        ff.law = P.law;
-        ff.unit = P.unit;
-        ff.value = beta[static_cast<int>(f)];
-        ff.se = std::sqrt(std::max(cov(f, f), 0.0));
+        FlightFinding ff = FindingOf(P, kFlightAxis[ax], beta[static_cast<int>(f)], std::sqrt(std::max(cov(f, f), 0.0)));
         ff.engine = dg.findings[f];
         if (ff.engine.ambiguous && !ff.engine.alternatives.empty())
           ff.experiment = Manoeuvre(P.id, ff.engine.alternatives.front().id);

@@ -319,15 +319,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
     const double ev = Evidence(without, M, rows, log_n * (Parameters(ps, M.hyp) - Parameters(ps, rest_h)));
     for (int a = 0; a < 6; ++a) {
       if (a != best_axis && contrib[a] < rows.floor[a]) continue;
-      FlightFinding ff;
-      ff.axis = kFlightAxis[a];
-      ff.param = P.id;
-      ff.plant_keys = P.keys;
-      ff.cause = P.cause;
-      ff.law = P.law;
-      ff.unit = P.unit;
-      ff.value = M.size[j];
-      ff.se = M.se[j];
+      FlightFinding ff = FindingOf(P, kFlightAxis[a], M.size[j], M.se[j]);
       Finding& en = ff.engine;
       en.hypothesis.id = P.id;
       en.hypothesis.cause = P.cause;
