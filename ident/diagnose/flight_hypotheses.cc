@@ -388,10 +388,12 @@ bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, 
       h.S(k, 3 + j) = -(r.predicted(k, 3 + j) - gyro[j]) / J;  // predicted: already low-passed
     }
     h.smoothed = true;
-    // The column is the derivative at c = 0: the replay's residual moves as -c / (J + c) of the
-    // torque, so a change of half of J sized by it alone comes out a third low, and one
-    // Gauss-Newton step from there still 15-20 % low (the battery's "size off"). Sized on the
-    // replay, with Gauss-Newton iterated to convergence.
+    // The replay's residual moves as -c / (J + c) of the torque: the column is exact in
+    // u = c J / (J + c), not in c (read as c, a change of +J/2 came out a third low, one of -J/3
+    // beyond the -J/2 bound: the battery's "size off" and "unexplained"). Sized in u, reported
+    // in c; on the replay, Gauss-Newton iterated to convergence.
+    h.to_linear = [J](double c) { return c > -J ? c * J / (J + c) : -HUGE_VAL; };
+    h.of_linear = [J](double u) { return u < J ? u * J / (J - u) : HUGE_VAL; };  // u -> J: c -> infinity
     h.iterate = true;
     h.apply = [j](sim::PlantParams* q, double c) {
       q->body.inertia(j, j) = std::max(std::min(1e-5, 0.5 * q->body.inertia(j, j)), q->body.inertia(j, j) + c);

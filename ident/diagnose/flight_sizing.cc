@@ -160,14 +160,22 @@ void SizeLinear(const std::vector<FlightHypothesis>& ps, const FlightRows& rows,
   out->e = base;
   for (int j = 0; j < m; ++j) {
     const FlightHypothesis& P = ps[hyp[j]];
-    out->size[j] = std::clamp(c[j], P.lo, P.hi);
-    if (out->size[j] != c[j]) out->at_bound = j;
-    out->e -= P.S * out->size[j];
+    const double want = P.SizeOfLinear(c[j]);
+    out->size[j] = std::isfinite(want) ? std::clamp(want, P.lo, P.hi) : (c[j] > 0 ? P.hi : P.lo);
+    if (out->size[j] != want) out->at_bound = j;
+    out->e -= P.S * P.LinearOfSize(out->size[j]);
   }
   ScoreResidual(rows, out);
   for (int a = 0; a < 6; ++a)
     for (int i = 0; i < nt; ++i) b[a * nt + i] = out->e(rows.train[i], a) / rows.scale[a];
   out->se = StackedSe(A, b, nt, rows.kernel_sigma_rows);
+  // Standard errors in c where the column is exact in u: times dc/du.
+  for (int j = 0; j < m; ++j) {
+    const FlightHypothesis& P = ps[hyp[j]];
+    if (!P.of_linear || j >= static_cast<int>(out->se.size())) continue;
+    const double u = P.LinearOfSize(out->size[j]), h = 1e-6 * std::max(std::abs(u), 1e-9);
+    out->se[j] *= std::abs(P.SizeOfLinear(u + h) - P.SizeOfLinear(u - h)) / (2 * h);
+  }
   out->collinearity = Collinearity(A);
 }
 
@@ -220,8 +228,14 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
     for (int j = 0; j < m; ++j) {
       const FlightHypothesis& P = ps[hyp[j]];
       if (!P.nonlinear) {
+        // The column is d e / d u; in c that is times du/dc at the current size.
+        double du = 1.0;
+        if (P.to_linear) {
+          const double h = 1e-6 * std::max(std::abs(c[j]), 1e-9);
+          du = (P.LinearOfSize(c[j] + h) - P.LinearOfSize(c[j] - h)) / (2 * h);
+        }
         for (int a = 0; a < 6; ++a)
-          for (int i = 0; i < nt; ++i) A(a * nt + i, j) = -sw[a] * P.S(rows.train[i], a);
+          for (int i = 0; i < nt; ++i) A(a * nt + i, j) = -sw[a] * P.S(rows.train[i], a) * du;
         continue;
       }
       std::vector<double> c2 = c;
