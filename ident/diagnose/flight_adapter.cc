@@ -92,7 +92,7 @@ bool HeldOutBlock(long b) { return std::popcount(static_cast<unsigned long>(b)) 
 // has nothing to be fitted on, or no held-out gain. Only a lopsided split moves the blocks (a
 // transient such as the sink after a payload, 18 % on one side, does not): elsewhere the
 // Thue-Morse order stands. Says so in the notes when the blocks moved.
-double BalancedFolds(const FlightReplay& r, double t0, double block_s, double warmup_s, std::vector<std::string>* notes) {
+double BalancedFolds(const FlightReplay& r, double t0, double block_s, double warmup_s, int edge, std::vector<std::string>* notes) {
   constexpr double kMinShare = 0.15;
   static const char* kSignal[12] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz", "wx", "wy", "wz", "airspeed_x", "airspeed_y", "airspeed_z"};
   const int n = r.n;
@@ -106,11 +106,18 @@ double BalancedFolds(const FlightReplay& r, double t0, double block_s, double wa
   }
   if (used == 0) return 0.0;
   for (double& m : mean) m /= used;
+  std::vector<char> side(n), near(n);
   auto worst = [&](double phase, int* which) {
     double held[12] = {}, all[12] = {};
+    // As the assignment will: rows within the kernel of a block edge count on neither side (an
+    // edge through a short manoeuvre's peak would leave little of it to either).
+    for (int k = 0; k < n; ++k) side[k] = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase)), near[k] = 0;
+    for (int k = 1; k < n; ++k)
+      if (side[k] != side[k - 1])
+        for (int j = std::max(0, k - edge); j < std::min(n, k + edge); ++j) near[j] = 1;
     for (int k = 0; k < n; ++k) {
-      if (r.t[k] - t0 < warmup_s) continue;
-      const bool h = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase));
+      if (r.t[k] - t0 < warmup_s || near[k]) continue;
+      const bool h = side[k];
       for (int s = 0; s < 12; ++s) {
         const double e = std::pow(signal(k, s) - mean[s], 2);
         all[s] += e;
@@ -162,13 +169,13 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   // A short flight (a crash, a short manoeuvre) in shorter blocks, at least eight of them, but
   // never below 0.5 s (the low-pass kernel's edges take 0.1 s of each).
   const double block_s = std::clamp((r.t.back() - t0) / 8, std::min(0.5, opt.block_s), opt.block_s);
-  const double phase = BalancedFolds(r, t0, block_s, opt.warmup_s, &d.notes);
-  for (int k = 0; k < n; ++k) d.heldout[k] = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase));
-  FlightRows rows;
   // Rows within the low-pass kernel (4 sigma) of a block edge see both blocks: neither fitted
   // nor held out.
   const double kernel_sigma = KernelSigmaRows(r.t, opt.smooth_hz);
   const int edge = static_cast<int>(std::ceil(4 * kernel_sigma));
+  const double phase = BalancedFolds(r, t0, block_s, opt.warmup_s, edge, &d.notes);
+  for (int k = 0; k < n; ++k) d.heldout[k] = HeldOutBlock(BlockOf(r.t[k], t0, block_s, phase));
+  FlightRows rows;
   std::vector<bool> near_edge(n, false);
   for (int k = 1; k < n; ++k)
     if (d.heldout[k] != d.heldout[k - 1])
