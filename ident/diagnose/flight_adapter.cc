@@ -107,7 +107,7 @@ double BalancedFolds(const FlightReplay& r, double t0, double block_s, double wa
   if (used == 0) return 0.0;
   for (double& m : mean) m /= used;
   std::vector<char> side(n), near(n);
-  auto worst = [&](double phase, int* which) {
+  auto worst = [&](double phase, int* which = nullptr) {
     double held[12] = {}, all[12] = {};
     // As the assignment will: rows within the kernel of a block edge count on neither side (an
     // edge through a short manoeuvre's peak would leave little of it to either).
@@ -125,11 +125,13 @@ double BalancedFolds(const FlightReplay& r, double t0, double block_s, double wa
       }
     }
     double w = 0.5;
-    *which = 0;
     for (int s = 0; s < 12; ++s) {
       if (!(all[s] > 0)) continue;
       const double share = std::min(held[s], all[s] - held[s]) / all[s];
-      if (share < w) w = share, *which = s;
+      if (share < w) {
+        w = share;
+        if (which) *which = s;
+      }
     }
     return w;
   };
@@ -138,8 +140,7 @@ double BalancedFolds(const FlightReplay& r, double t0, double block_s, double wa
   if (w0 >= kMinShare) return 0.0;
   double best = 0.0, best_w = w0;
   for (double phase : {0.25, 0.5, 0.75}) {
-    int which = 0;
-    const double w = worst(phase, &which);
+    const double w = worst(phase);
     if (w > best_w + 1e-9) best = phase, best_w = w;
     if (w >= kMinShare) break;
   }

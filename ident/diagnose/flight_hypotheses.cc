@@ -394,7 +394,6 @@ bool InertiaFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, 
     // in c; on the replay, Gauss-Newton iterated to convergence.
     h.to_linear = [J](double c) { return c > -J ? c * J / (J + c) : -HUGE_VAL; };
     h.of_linear = [J](double u) { return u < J ? u * J / (J - u) : HUGE_VAL; };  // u -> J: c -> infinity
-    h.iterate = true;
     h.apply = [j](sim::PlantParams* q, double c) {
       q->body.inertia(j, j) = std::max(std::min(1e-5, 0.5 * q->body.inertia(j, j)), q->body.inertia(j, j) + c);
     };

@@ -35,9 +35,9 @@ struct FlightHypothesis {
   std::function<void(sim::PlantParams*, double)> apply;  // the plant with the change c
   bool nonlinear = false;          // S is a secant: the size is refined on the replay
   bool smoothed = false;           // S already went through the replay's low-pass
-  bool iterate = false;            // linear S is the derivative at c = 0 only: on the replay, iterate
   // Where the column is exact in u = to_linear(c), not in c: a linear fit's coefficient is u, the
-  // size of_linear(u) (an inertia: the measured torque moves as -c / (J + c) of the torque).
+  // size of_linear(u) (an inertia: the measured torque moves as -c / (J + c) of the torque); on
+  // the replay such a size is iterated to convergence.
   std::function<double(double)> to_linear, of_linear;
   double SizeOfLinear(double u) const { return of_linear ? of_linear(u) : u; }
   double LinearOfSize(double c) const { return to_linear ? to_linear(c) : c; }

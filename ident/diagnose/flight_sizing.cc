@@ -187,7 +187,7 @@ bool SizeOnReplay(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (int j = 0; j < m; ++j) {
     const FlightHypothesis& P = ps[hyp[j]];
     c[j] = std::clamp(init[j], P.lo, P.hi);
-    any_nonlinear |= P.nonlinear || P.iterate;
+    any_nonlinear |= P.nonlinear || static_cast<bool>(P.to_linear);
   }
   double sw[6];
   for (int a = 0; a < 6; ++a) sw[a] = 1.0 / rows.scale[a];
