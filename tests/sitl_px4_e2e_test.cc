@@ -153,16 +153,26 @@ TEST(Px4SitlE2e, HandshakeInBothCycleModesAndTheVersionRefusal) {
     EXPECT_TRUE(Contains(j.value("link", ""), "PX4 v1.15")) << j.dump(2);
     // PX4 SIH rests on the ground below its local origin: the flight is relative to where it armed.
     EXPECT_EQ(j["origin"]["armed"], "on the ground") << j.dump(2);
-    std::printf("PX4 SITL, --cycle %s: odometry %.1f Hz (%d samples, max gap %.0f ms, %d source clock steps), "
-                "latency p50/p99/max %.0f/%.0f/%.0f us, watchdog cycles %d, origin z %.2f m, cycle p99 %.0f us\n",
+    std::printf("PX4 SITL, --cycle %s: odometry %.1f Hz (%d new samples of %d delivered, %d lost, max gap %.0f ms, "
+                "%d source clock steps), latency p50/p99/max %.0f/%.0f/%.0f us, watchdog cycles %d, origin z %.2f m, "
+                "cycle p99 %.0f us\n",
                 mode, j["odometry_rate_hz"].get<double>(), j["odometry_samples"].get<int>(),
+                j["odometry_delivered"].get<int>(), j["odometry_lost"].get<int>(),
                 MaxOdometryGapMs(dir.file(std::string(mode) + ".csv")), j["odometry_time_steps"].get<int>(),
                 j["latency_us"]["p50"].get<double>(), j["latency_us"]["p99"].get<double>(),
                 j["latency_us"]["max"].get<double>(), j["watchdog_cycles"].get<int>(),
                 j["origin"]["m"][2].get<double>(), j["cycle_us"]["p99"].get<double>());
-    // PX4 sends odometry at most 100 Hz over DDS; the runtime sees (nearly) every sample.
+    // PX4 sends odometry at most 100 Hz over DDS (fewer when the machine is loaded: 50-85 Hz
+    // measured; its rate is PX4's, not the runtime's). What the runtime answers for: the link
+    // loses (nearly) nothing PX4 sent, at most one sample in 20, and odometry-driven, the loop
+    // uses every sample the link delivered (a superseded one would be a wasted measurement).
     EXPECT_LE(j["odometry_rate_hz"].get<double>(), 105.0);
-    EXPECT_GT(j["odometry_rate_hz"].get<double>(), 60.0);
+    const double delivered = j["odometry_delivered"].get<double>();
+    EXPECT_GT(delivered, 100.0);
+    EXPECT_LE(j["odometry_lost"].get<double>(), 0.05 * delivered);
+    if (std::string(mode) == "odom") {
+      EXPECT_GE(j["odometry_samples"].get<double>(), 0.95 * delivered);
+    }
   }
   const nlohmann::json c = ReadJson(dir.file("clock.json")), o = ReadJson(dir.file("odom.json"));
   // On the clock a sample waits for the next tick (half a period on average, 5 ms); odometry-

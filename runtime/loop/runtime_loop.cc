@@ -734,6 +734,7 @@ const LoopSummary& RuntimeLoop::Finish() {
   char seen[200];
   link_->Describe(seen, sizeof seen);
   sum_.link = seen;
+  sum_.have_delivery = link_->OdometryDelivery(&sum_.odometry_delivered, &sum_.odometry_lost);
   sum_.odometry_rate_hz = sum_.flight_s > 0 ? static_cast<double>(flight_odom_samples_) / sum_.flight_s : 0.0;
   if (sum_.status == "not-run" || sum_.status.empty()) {
     bool stop_only = !sum_.failsafes.empty();
@@ -788,6 +789,10 @@ std::string LoopSummaryJson(const LoopSummary& s) {
   j["odometry_samples"] = s.odometry_samples;
   j["odometry_rate_hz"] = s.odometry_rate_hz;
   j["odometry_time_steps"] = s.odometry_time_steps;
+  if (s.have_delivery) {
+    j["odometry_delivered"] = s.odometry_delivered;
+    j["odometry_lost"] = s.odometry_lost;
+  }
   if (s.have_origin)
     j["origin"] = {{"m", {s.origin.x(), s.origin.y(), s.origin.z()}},
                    {"armed", s.origin_airborne ? "in the air (reference start)" : "on the ground"}};

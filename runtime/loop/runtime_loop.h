@@ -123,6 +123,9 @@ struct LoopSummary {
   std::string link;                        // VehicleLink::Describe() at the end
   uint64_t odometry_samples = 0;           // new samples received (whole run)
   double odometry_rate_hz = 0;             // new samples per second in flight
+  bool have_delivery = false;              // the link counts what its transport delivered:
+  uint64_t odometry_delivered = 0;         //   samples that reached the link (whole run)
+  uint64_t odometry_lost = 0;              //   samples the source sent that never reached it
   uint64_t odometry_time_steps = 0;        // source clock steps (> 0.1 s off the arrival times)
   uint64_t watchdog_cycles = 0;            // odometry trigger: cycles run by the watchdog
   bool disarm_confirmed = false;           // the flight stack reported disarmed after our disarm

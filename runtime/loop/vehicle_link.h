@@ -99,6 +99,13 @@ class VehicleLink {
     clock->SleepUntilUs(deadline_us);
     return false;
   }
+  // Odometry as the transport saw it (whole run): samples delivered to the link, and samples
+  // the source sent that never reached it (PX4 link: gaps in the DDS writer's sequence numbers).
+  // False: the link cannot tell.
+  virtual bool OdometryDelivery(uint64_t* delivered, uint64_t* lost) const noexcept {
+    *delivered = *lost = 0;
+    return false;
+  }
   // What the link sees of its peer, one line (PX4: the release detected, the topics matched
   // and missing), for the refusal message and the summary. Writes at most cap bytes.
   virtual void Describe(char* buf, size_t cap) const noexcept {

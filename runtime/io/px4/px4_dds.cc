@@ -143,16 +143,29 @@ class ReaderListener : public dds::DataReaderListener {
   void on_data_available(dds::DataReader* reader) override {
     T msg;
     dds::SampleInfo info;
-    while (reader->take_next_sample(&msg, &info) == ReturnCode_t::RETCODE_OK)
-      if (info.valid_data) sink_(msg);
+    while (reader->take_next_sample(&msg, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      // The writer numbers its samples 1, 2, ...: a gap is samples lost on the way (best effort)
+      // or overwritten in the one-deep history before this thread took them.
+      const uint64_t seq = info.sample_identity.sequence_number().to64long();
+      if (info.publication_handle == writer_ && seq > last_seq_ && last_seq_ != 0)
+        lost.fetch_add(seq - last_seq_ - 1);
+      writer_ = info.publication_handle;
+      last_seq_ = seq;
+      delivered.fetch_add(1);
+      sink_(msg);
+    }
   }
   void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
     matched.store(s.current_count);
   }
   std::atomic<int> matched{0};
+  std::atomic<uint64_t> delivered{0}, lost{0};
 
  private:
   Sink sink_;
+  dds::InstanceHandle_t writer_;  // the writer of the last sample (a new writer restarts at 1)
+  uint64_t last_seq_ = 0;
 };
 
 class WriterListener : public dds::DataWriterListener {
@@ -443,6 +456,11 @@ class Px4DdsLink final : public VehicleLink {
       if (sem_clockwait(&odom_sem_, CLOCK_MONOTONIC, &ts) != 0 && errno != EINTR) break;  // ETIMEDOUT
     }
     return odom_.fresh_flag.load();
+  }
+  bool OdometryDelivery(uint64_t* delivered, uint64_t* lost) const noexcept override {
+    *delivered = odom_l_.delivered.load();
+    *lost = odom_l_.lost.load();
+    return true;
   }
   void Describe(char* buf, size_t cap) const noexcept override {
     if (cap == 0) return;
