@@ -4,9 +4,12 @@
 // estimator's state), each diagnosed as `float-ident diagnose-flight` does and scored; clean
 // flights too. Prints one line per flight (--verbose) and the table per kind, and checks the
 // goals: confidently wrong at most 2 % of the effect flights and none of the clean flights;
-// right or ambiguous with the truth at least 90 % per kind for effects 3 times the floor or more.
+// right or ambiguous with the truth at least 90 % per kind for effects 3 times the floor or more
+// (on the clean flight and as flown: BatteryFlight::seen_ratio).
 //   float-bench-diagnose-flight [--flights N] [--clean N] [--seed S] [--kinds SUBSTRING] [--short]
 #include <CLI/CLI.hpp>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -73,13 +76,14 @@ int main(int argc, char** argv) {
       }
       ++r.n;
       ++r.count[static_cast<int>(b.outcome)];
-      if (b.ratio >= 3) {
+      if (std::min(b.ratio, b.seen_ratio) >= 3) {
         ++r.big;
         r.big_ok += b.outcome == BatteryOutcome::kRight || b.outcome == BatteryOutcome::kAmbiguousRight;
       }
       if (verbose)
-        std::printf("%-26s %-17s seed %6llu size %+10.4g (%4.1fx the floor): %-27s %s\n", b.kind.c_str(), b.scenario.c_str(),
-                    static_cast<unsigned long long>(b.seed), b.size, b.ratio, diagnose::BatteryOutcomeName(b.outcome), b.named.c_str());
+        std::printf("%-26s %-17s seed %6llu size %+10.4g (%4.1fx the floor, %4.1fx as flown): %-27s %s\n", b.kind.c_str(),
+                    b.scenario.c_str(), static_cast<unsigned long long>(b.seed), b.size, b.ratio, b.seen_ratio,
+                    diagnose::BatteryOutcomeName(b.outcome), b.named.c_str());
       if (verbose && reports) std::printf("%s\n", b.report.c_str());
       else
         std::fprintf(stderr, "\r%d/%d flights", done, total);

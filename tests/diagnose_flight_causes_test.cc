@@ -156,6 +156,7 @@ TEST(DiagnoseFlightCauses, ABatterySubsetNamesNoWrongCause) {
       {"cg_offset_m[0]", "vertical-steps", 7},
       {"surface_gain[0]", "pitch-transition", 8},
       {"mass_kg", "vertical-steps", 9},
+      {"drag.flapping", "8-shape", 10},
   };
   const std::vector<BatteryKind> kinds = BatteryKinds();
   for (const Case& c : cases) {

@@ -5,7 +5,8 @@
 // quadrotor must show, not numbers read off these files:
 //  - every finding is named on an axis its cause acts on (a rotor's thrust: Fz and the torques;
 //    drag along body j: F_j; the H-force along j: F_j and the torques; a centre-of-mass offset
-//    or an inertia: the torques; the mass: the forces), with a held-out gain;
+//    or an inertia: the torques; the rotors' flapping moment: roll and pitch; the mass: the
+//    forces), with a held-out gain;
 //  - an effect found on one trajectory flown at different speeds has one size (a constant of
 //    the vehicle); its spread is printed and bounded by 4 standard errors or 25 % of its size,
 //    whichever is larger (a battery's charge and the motors' temperature differ between
@@ -87,6 +88,7 @@ std::set<std::string> AxesOf(const std::string& id, bool h_force) {
     if (id == "cg_offset_m" + k) return {"Tx", "Ty", "Tz"};
     if (id == "wind_mps" + k) return {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
   }
+  if (id == "drag.flapping") return {"Tx", "Ty"};
   if (starts("mass_kg") || starts("event:mass")) return {"Fx", "Fy", "Fz"};
   if (starts("event:cg")) return {"Tx", "Ty", "Tz"};
   if (starts("condition:")) return {id.substr(id.rfind(':') + 1)};

@@ -43,6 +43,7 @@ TEST(PlantFile, WritesAndReadsBackEveryKey) {
   p.motor_tau_s = {0.05, 0.03};
   p.servo_tau_s = {0.02, 0.03, 0.04, 0.05};
   p.drag.quadratic = Vec3(0.1, 0.2, 0.3);
+  p.drag.flapping = 0.004;
   p.wind = Vec3(1, -0.5, 0);
   p.ground_effect.law = GroundEffectLaw::kTable;
   p.ground_effect.h_over_r = {0.5, 1, 2, 4};
@@ -59,6 +60,7 @@ TEST(PlantFile, WritesAndReadsBackEveryKey) {
   ASSERT_TRUE(ParsePlantFile(text, "w.json", &g, &err)) << err;
   EXPECT_EQ(PlantFileJson(g), text);
   EXPECT_EQ(g.params.ground_effect.gain[1][0], 0.9);
+  EXPECT_EQ(g.params.drag.flapping, 0.004);
   EXPECT_EQ(g.aero_file, "model.json");
   EXPECT_EQ(g.params.payload_mount.offset_body, Vec3(0.12, 0, -0.15));
 }

@@ -124,6 +124,26 @@ TEST(SimAirframe, AWeakRotorTakesMoreCommandAndAForwardCentreOfMassLoadsTheFront
   EXPECT_GT(front, back + 0.02);
 }
 
+TEST(SimAirframe, TheFlappingMomentPitchesTheNoseUpAgainstTheAirspeed) {
+  Crazyflie cf;
+  // Hovering in a wind along +x the vehicle moves backwards through the air (v_x = -1 m/s): the
+  // discs flap forward and pitch the nose down, T_y = -c v_x = +c, the same torque as a centre
+  // of mass 1.5 mm forward of the hubs' centre (c = 0.0015 m * m g = 0.4 mN*m), so the front
+  // rotors carry more; the wind from the front reverses it. No lateral force: no lean.
+  const double c = 0.0015 * 0.027 * 9.81;
+  for (double wind : {1.0, -1.0}) {
+    const FlightResult r = cf.Fly("hover", [&](PlantParams* p) {
+      p->wind = Vec3(wind, 0, 0);
+      p->drag.flapping = c;
+    });
+    ASSERT_TRUE(r.success) << r.failure;
+    const double front = MeanAfter(r.log, "u_m1", 3.0) + MeanAfter(r.log, "u_m4", 3.0);
+    const double back = MeanAfter(r.log, "u_m2", 3.0) + MeanAfter(r.log, "u_m3", 3.0);
+    if (wind > 0) EXPECT_GT(front, back + 0.02) << "front " << front << ", back " << back;
+    else EXPECT_GT(back, front + 0.02) << "front " << front << ", back " << back;
+  }
+}
+
 TEST(SimAirframe, DragAndHForceTiltTheHoverIntoTheWindByTheirLaw) {
   Crazyflie cf;
   const double v = 1.0, m = 0.027, g = 9.81;

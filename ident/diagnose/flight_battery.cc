@@ -138,6 +138,8 @@ std::vector<BatteryKind> BatteryKinds() {
     k.push_back({"drag.angular[" + jj + "]", std::string("angular damping about body ") + kXyz[j],
                  [j](P* p, double c) { p->drag.angular[j] += c; }, [j](const P& p) { return p.drag.angular[j]; }, 0, 0.002, {}});
   }
+  k.push_back({"drag.flapping", "the rotors' flapping moment", [](P* p, double c) { p->drag.flapping += c; },
+               [](const P& p) { return p.drag.flapping; }, 0, 0.01, {}});
   k.push_back({"battery.thrust_exponent", "thrust against battery voltage", [](P* p, double c) { p->battery.thrust_exponent += c; },
                [](const P& p) { return p.battery.thrust_exponent; }, 0, 0.5, {}});
   for (int i = 0; i < 2; ++i)
@@ -266,6 +268,12 @@ bool RunBatteryFlight(const BatteryInputs& in, const BatteryKind& kind, const st
       kind.apply(&truth, out->size);
       CsvTable log;
       if (!Fly(in, sc, truth, seed, &log, error)) return false;
+      {
+        const CsvTable aligned_e = AlignStateTime(log, o.state_latency_s);
+        FlightReplay r0e;
+        if (!ReplayFlight(aligned_e, in.nominal, &r0e, error, o.smooth_hz)) return false;
+        if (!Matters(in, kind, aligned_e, r0e, out->size, &out->seen_ratio, error)) return false;
+      }
       std::string why;
       if (!DiagnoseFlight(log, in.nominal, o, &d, &why)) {  // e.g. a flight that ended at once
         out->skipped = true;

@@ -7,7 +7,8 @@
 // Size: from the size at which the change first matters for that flight (its replayed wrench
 // changes by the smallest effect worth a finding on some axis, measured on the clean flight of
 // the same scenario and seed) to ten times that, log-uniform, and within the physical bounds
-// (FlightBounds). A kind that cannot matter in the drawn scenario draws another scenario.
+// (FlightBounds). A kind that cannot matter in the drawn scenario draws another scenario. An
+// effect counts as "3 times the floor or more" where it is so on the clean flight and as flown.
 //
 // Score: right (the true key named, not ambiguous, right sign, size within 3 SE or 15 %),
 // ambiguous with the truth (the truth is the finding or among its alternatives), right key with
@@ -60,6 +61,11 @@ struct BatteryFlight {
   uint64_t seed = 1;
   double size = 0, first_matters = 0;  // the change, and the size at which it first matters
   double ratio = 0;                    // |size| / first_matters
+  // The same ratio as flown: the change of the replayed wrench on the effect flight's own log,
+  // against the smallest effect worth a finding. The controller flies a changed vehicle
+  // differently (a lighter pitch inertia is pitched less hard), so the effect in the data the
+  // diagnosis sees can be smaller than on the clean flight.
+  double seen_ratio = 0;
   BatteryOutcome outcome = BatteryOutcome::kNothing;
   std::string named;                   // the findings (param = value), or the unexplained axes
   std::string report;                  // the diagnosis as printed, with its notes

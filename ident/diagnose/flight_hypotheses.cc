@@ -182,6 +182,25 @@ bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
     ps->push_back(quad);
     ps->push_back(ang);
   }
+  // The rotors' flapping moment: roll and pitch torques against the in-plane airspeed, where a
+  // centre-of-mass offset would follow the thrust and body drag makes no torque at all.
+  FlightHypothesis fl;
+  fl.id = "drag.flapping";
+  fl.cause = "the rotors' flapping moment is not the plant's: an edgewise airflow tilts the discs and pitches the nose up against it";
+  fl.law = "T_x = c * v_y, T_y = -c * v_x (body airspeed)";
+  fl.unit = "N*m/(m/s)";
+  fl.keys = {"drag"};
+  fl.nominal = ctx.plant.drag.flapping;
+  fl.var = "airspeed_x";
+  fl.var_unit = "m/s";
+  fl.x = r.airspeed_body.col(0);
+  fl.S = Zero(ctx);
+  for (int k = 0; k < r.n; ++k) {
+    fl.S(k, 3) = r.airspeed_body(k, 1);
+    fl.S(k, 4) = -r.airspeed_body(k, 0);
+  }
+  fl.apply = [](sim::PlantParams* q, double c) { q->drag.flapping += c; };
+  ps->push_back(fl);
   return true;
 }
 
@@ -743,6 +762,7 @@ const std::vector<FlightBound>& FlightBounds() {
       {"wind_mps[2]", B::kValue, -3, 3, "a steady vertical wind above 3 m/s is no steady flight condition"},
       {"wind_mps[", B::kValue, -15, 15, "a steady wind above 15 m/s (Beaufort 7): a vehicle of this size does not fly in it"},
       {"battery.thrust_exponent", B::kValue, 0, 4, "thrust falls with the voltage at most as its square (power ~ V^2) and never rises"},
+      {"drag.flapping", B::kValue, -1, 1, "a flapping moment above 1 N*m per m/s would pitch a vehicle of this class over at walking speed"},
       {"drag.rotor[", B::kValue, 0, 0.3, "in-plane rotor drag is never negative; above 0.3 per m/s a rotor's drag at 3 m/s would match its thrust"},
   };
   return bounds;

@@ -296,7 +296,7 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
       Vec3 fh, th;
       sim::RotorDragWrench(p, tmean, air_b, &fh, &th);
       pred.head<3>() = w.head<3>() + DragForceBody(p, air_b) + fh;
-      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm) + th;
+      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm) + th + sim::FlappingTorque(p, air_b);
     } else {
       const double batt = p.battery_sag && c.vbat ? std::pow(vb / v0, p.battery.thrust_exponent) : 1.0;
       std::array<double, 2> gain;
@@ -327,7 +327,7 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
       }
       w /= sub;
       pred.head<3>() = w.head<3>() + DragForceBody(p, air_b);
-      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm);
+      pred.tail<3>() = w.tail<3>() - p.drag.angular.cwiseProduct(wm) + sim::FlappingTorque(p, air_b);
       r.rotor_dgain.row(k).head<6>() = (dg[0] / sub).transpose();
       r.rotor_dgain.row(k).tail<6>() = (dg[1] / sub).transpose();
     }
@@ -475,7 +475,7 @@ double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon,
           const Mat3 R = st.q.toRotationMatrix();
           const Vec3 air = R.transpose() * (st.v - p.wind);
           e.force_inertial = R * DragForceBody(p, air);
-          e.torque_body = -p.drag.angular.cwiseProduct(st.w);
+          e.torque_body = -p.drag.angular.cwiseProduct(st.w) + sim::FlappingTorque(p, air);
           if (af) {
             Vec3 fh, th;
             sim::RotorDragWrench(p, thrust, air, &fh, &th);

@@ -45,13 +45,14 @@ void Contribution(const CauseFit& from, const CauseFit& to, const FlightRows& ro
 }
 
 // An effect worth a finding: on some axis it changes the residual by the smallest effect worth
-// a finding (RMS); *axis: where it changes most against that.
-bool WorthAFinding(const CauseFit& from, const CauseFit& to, const FlightRows& rows, int* axis) {
+// a finding (RMS); *axis: where it changes most against that, *ratio: by how much.
+bool WorthAFinding(const CauseFit& from, const CauseFit& to, const FlightRows& rows, int* axis, double* ratio = nullptr) {
   double c[6], best = 0;
   Contribution(from, to, rows, c);
   *axis = 0;
   for (int a = 0; a < 6; ++a)
     if (c[a] / rows.floor[a] > best) best = c[a] / rows.floor[a], *axis = a;
+  if (ratio) *ratio = best;
   return best >= 1.0;
 }
 
@@ -198,12 +199,14 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   }
   if (single.empty()) return true;
   int axis = -1;
+  double worth_ratio = 0;
   const double e1 = Evidence(null, single[0], rows, log_n * Parameters(ps, single[0].hyp));
   const std::string best = ps[single[0].hyp[0]].id;
-  if (!WorthAFinding(null, single[0], rows, &axis) || e1 < t_single) {
+  if (!WorthAFinding(null, single[0], rows, &axis, &worth_ratio) || e1 < t_single) {
     d->notes.push_back("the best single cause, " + best + " (c = " + FmtG(single[0].size[0]) + " " + ps[single[0].hyp[0]].unit +
                        "), " + (e1 < t_single ? "is not significant on the held-out blocks (evidence " + FmtG(e1) + " < " + FmtG(t_single) + ")"
-                                              : std::string("explains less than the smallest effect worth a finding on every axis")) +
+                                              : "explains less than the smallest effect worth a finding on every axis (at most " +
+                                                    FmtG(worth_ratio) + " of it, on " + kFlightAxis[axis] + ")") +
                        ": no cause named");
     return true;
   }

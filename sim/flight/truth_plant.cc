@@ -156,6 +156,11 @@ void RotorDragWrench(const PlantParams& p, const double* thrust, const Vec3& air
   }
 }
 
+Vec3 FlappingTorque(const PlantParams& p, const Vec3& air_body) {
+  const double c = p.drag.flapping;
+  return Vec3(c * air_body.y(), -c * air_body.x(), 0.0);
+}
+
 void StepActuators(const PlantParams& p, const Vec6& u_cmd, double dt, Vec6* u_act) {
   Vec6& u = *u_act;
   if (p.airframe) {
@@ -296,6 +301,7 @@ void TruthPlant::Step(const Vec6& u_cmd, double t, double dt) {
       e.force_inertial = R * fb;
     }
     e.torque_body = -dr.angular.cwiseProduct(s.w);
+    if (dr.flapping != 0.0) e.torque_body += FlappingTorque(p_, s.q.conjugate() * air);
     if (h_force) {
       const Mat3 R = s.q.toRotationMatrix();
       Vec3 fh, th;

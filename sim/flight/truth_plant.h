@@ -92,6 +92,10 @@ struct DragParams {  // body axes, against the airspeed
   // The rotors' in-plane drag (H-force): N per m/s of body airspeed per N of rotor thrust, at
   // each rotor's hub (airframe plants; 0: none).
   Vec3 rotor = Vec3::Zero();
+  // The rotors' flapping moment: an edgewise airflow tilts each disc away from it, and the tilted
+  // thrust (and the flapping hinge's stiffness) pitch the nose up against the airspeed:
+  // tau = c (v_y, -v_x, 0), body airspeed, N*m per m/s (0: none).
+  double flapping = 0.0;
 };
 
 // Per rotor of an airframe plant (PlantParams::airframe), in the airframe's order.
@@ -173,6 +177,8 @@ void AirframeWrench(const PlantParams& p, const Vec6& u, const double* gain, dou
 // The rotors' in-plane drag (drag.rotor, the H-force): -k .* v_air_body * T_i at each hub, the
 // force and its torque about the true centre of mass; zero when drag.rotor is zero.
 void RotorDragWrench(const PlantParams& p, const double* thrust, const Vec3& air_body, Vec3* force, Vec3* torque);
+// The rotors' flapping moment (drag.flapping) at body airspeed air_body; zero when it is zero.
+Vec3 FlappingTorque(const PlantParams& p, const Vec3& air_body);
 // Hub of rotor i from the true centre of mass, body frame.
 Vec3 AirframeRotorOffset(const PlantParams& p, int rotor);
 

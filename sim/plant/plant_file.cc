@@ -78,7 +78,8 @@ bool ParseDoc(const json& doc, Reader& r, PlantFile* out) {
   r.Number(doc, {}, "gravity_mps2", 0.0, 30.0, &p.gravity);
   if (r.ok() && doc.contains("drag")) {
     const json& d = doc["drag"];
-    r.Keys(d, {"drag"}, {"linear", "quadratic", "angular", "rotor", "comment"});
+    r.Keys(d, {"drag"}, {"linear", "quadratic", "angular", "rotor", "flapping", "comment"});
+    r.Number(d, {"drag"}, "flapping", -10.0, 10.0, &p.drag.flapping);
     r.Array(d, {"drag"}, "rotor", 3, 0.0, 10.0, &p.drag.rotor);
     r.Array(d, {"drag"}, "linear", 3, 0.0, 100.0, &p.drag.linear);
     r.Array(d, {"drag"}, "quadratic", 3, 0.0, 100.0, &p.drag.quadratic);
@@ -232,6 +233,7 @@ std::string PlantFileJson(const PlantFile& f) {
   j["drag"] = {{"linear", Arr(p.drag.linear.data(), 3)}, {"quadratic", Arr(p.drag.quadratic.data(), 3)},
                {"angular", Arr(p.drag.angular.data(), 3)}};
   if (!p.drag.rotor.isZero(0.0)) j["drag"]["rotor"] = Arr(p.drag.rotor.data(), 3);
+  if (p.drag.flapping != 0.0) j["drag"]["flapping"] = p.drag.flapping;
   const GroundEffectParams& ge = p.ground_effect;
   nlohmann::ordered_json g;
   g["law"] = ge.law == GroundEffectLaw::kNone ? "none" : ge.law == GroundEffectLaw::kTable ? "table" : "cheeseman-bennett";
