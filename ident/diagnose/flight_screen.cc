@@ -129,6 +129,10 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
 }
 
 
+namespace {
+constexpr int kScreenPerAxis = 2;  // candidates of the largest gain on each axis alone
+}  // namespace
+
 std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& residual,
                                   const std::vector<FlightFinding>& screened, int top) {
   std::set<int> out;
@@ -153,6 +157,22 @@ std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const
   std::sort(ranked.begin(), ranked.end(), std::greater<>());
   for (int i = 0; i < std::min<int>(top, static_cast<int>(ranked.size())); ++i)
     if (ranked[i].first > 0) out.insert(ranked[i].second);
+  // And per axis: where one axis's residual is far above its floor (a real flight's thrust gain
+  // on Fz), every hypothesis of that axis outranks a torque effect in the six-axis gain, which
+  // then is never sized although it is what explains Tx and Ty. The selection judges these on
+  // the six-axis replay like any other candidate.
+  for (int a = 0; a < 6; ++a) {
+    std::vector<std::pair<double, int>> by_axis;
+    for (size_t i = 0; i < ps.size(); ++i) {
+      if (!causal(static_cast<int>(i))) continue;
+      double num = 0, den = 0;
+      for (int k : rows.train) num += ps[i].S(k, a) * residual(k, a), den += ps[i].S(k, a) * ps[i].S(k, a);
+      if (den > 0) by_axis.push_back({num * num / den, static_cast<int>(i)});
+    }
+    std::sort(by_axis.begin(), by_axis.end(), std::greater<>());
+    for (int i = 0; i < std::min<int>(kScreenPerAxis, static_cast<int>(by_axis.size())); ++i)
+      if (by_axis[i].first > 0) out.insert(by_axis[i].second);
+  }
   return std::vector<int>(out.begin(), out.end());
 }
 

@@ -18,8 +18,9 @@ bool DiagnoseAxes(const FlightContext& ctx, const std::vector<FlightHypothesis>&
                   const std::set<std::string>& responses, const FlightDiagnoseOptions& opt, double kernel_sigma_rows,
                   std::vector<FlightFinding>* screened, std::vector<std::string>* notes, std::string* error);
 
-// The candidates: the engine's findings and their alternatives, and the `top` hypotheses of the
-// largest weighted six-axis linear gain on the fitted rows; never a condition without a plant key.
+// The candidates: the engine's findings and their alternatives, the `top` hypotheses of the
+// largest weighted six-axis linear gain on the fitted rows, and the two of the largest gain on
+// each axis alone; never a condition without a plant key.
 std::vector<int> ScreenCandidates(const std::vector<FlightHypothesis>& ps, const FlightRows& rows, const Eigen::MatrixXd& residual,
                                   const std::vector<FlightFinding>& screened, int top);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <tuple>
 
 #include "ident/diagnose/flight_sizing.h"
 #include "ident/diagnose/stats.h"
@@ -151,6 +152,10 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   // Singles: the nonlinear ones sized on the replay, the linear ones first by their sensitivity
   // (a screen) and the best of those again on the replay.
   std::vector<CauseFit> single;
+  // What may join a chosen cause: every candidate no axis rules out, including those too small to
+  // stand alone against the nominal residual (a small torque effect is hidden there under a large
+  // first one, and shows only once that is taken out).
+  std::vector<int> pool;
   for (int h : candidates) {
     const FlightHypothesis& P = ps[h];
     double g = 0;
@@ -162,6 +167,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       d->notes.push_back(axis_note);
       continue;
     }
+    pool.push_back(h);
     // Linearly it would not come near an effect worth a finding on any axis: not sized.
     bool near = false;
     for (int a = 0; a < 6 && !near; ++a) {
@@ -217,25 +223,27 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
     double e_best = 0;
     int tried = 0;
     // The additions in the order of what each explains of the chosen causes' residual (not of
-    // the nominal one, where a large first effect ranks its own look-alikes first).
-    std::vector<std::pair<double, size_t>> order;
-    for (size_t i = 0; i < single.size(); ++i) {
-      double g = 0;
-      LinearSize(ps[single[i].hyp[0]], M.e, rows, &g);
-      order.push_back({-g, i});
-    }
-    std::stable_sort(order.begin(), order.end());
-    for (const auto& [neg_gain, si] : order) {
-      const CauseFit& s = single[si];
-      const int h = s.hyp[0];
+    // the nominal one, where a large first effect ranks its own look-alikes first), started at
+    // the size that residual gives them.
+    std::vector<std::tuple<double, int, double>> order;  // -gain, hypothesis, initial size
+    for (int h : pool) {
       bool same = false;
       for (int c : M.hyp) same |= EffectGroup(ps[c].id) == EffectGroup(ps[h].id);
       if (same) continue;
+      double g = 0;
+      double c0 = LinearSize(ps[h], M.e, rows, &g);
+      if (ps[h].nonlinear)  // a lag is not its small-change derivative: start where it stood alone
+        for (const CauseFit& f : single)
+          if (f.hyp[0] == h) c0 = f.size[0];
+      if (g > 0) order.push_back({-g, h, c0});
+    }
+    std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return std::get<0>(a) < std::get<0>(b); });
+    for (const auto& [neg_gain, h, c0] : order) {
       if (++tried > 5) break;
       std::vector<int> hyp = M.hyp;
       std::vector<double> init = M.size;
       hyp.push_back(h);
-      init.push_back(s.size[0]);
+      init.push_back(c0);
       CauseFit f;
       if (!SizeOnReplay(ctx, ps, rows, hyp, init, &f, error)) return false;
       if (f.at_bound >= 0) continue;
