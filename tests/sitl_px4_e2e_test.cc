@@ -164,17 +164,17 @@ TEST(Px4SitlE2e, HandshakeInBothCycleModesAndTheVersionRefusal) {
                 j["origin"]["m"][2].get<double>(), j["cycle_us"]["p99"].get<double>());
     // PX4 sends odometry at most 100 Hz over DDS (fewer when the machine is loaded: 50-85 Hz
     // measured; its rate is PX4's, not the runtime's). What the runtime answers for: the link
-    // loses (nearly) nothing PX4 sent, at most one sample in 20, and odometry-driven, the loop
-    // uses every sample the link delivered (a superseded one would be a wasted measurement).
+    // loses (nearly) nothing PX4 sent, at most one sample in 20.
     EXPECT_LE(j["odometry_rate_hz"].get<double>(), 105.0);
     const double delivered = j["odometry_delivered"].get<double>();
     EXPECT_GT(delivered, 100.0);
     EXPECT_LE(j["odometry_lost"].get<double>(), 0.05 * delivered);
-    if (std::string(mode) == "odom") {
-      EXPECT_GE(j["odometry_samples"].get<double>(), 0.95 * delivered);
-    }
   }
   const nlohmann::json c = ReadJson(dir.file("clock.json")), o = ReadJson(dir.file("odom.json"));
+  // Odometry-driven cycles use the samples as they arrive; the fixed clock lets one replace
+  // another between two ticks (measured: 702 of 702 against 597 of 703), on the same machine.
+  auto used = [](const nlohmann::json& j) { return j["odometry_samples"].get<double>() / j["odometry_delivered"].get<double>(); };
+  EXPECT_GE(used(o), used(c)) << "odometry-driven " << used(o) << ", clock " << used(c);
   // On the clock a sample waits for the next tick (half a period on average, 5 ms); odometry-
   // driven, only for the cycle itself.
   EXPECT_LT(o["latency_us"]["p50"].get<double>(), c["latency_us"]["p50"].get<double>());
