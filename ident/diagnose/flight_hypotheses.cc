@@ -761,7 +761,7 @@ const std::vector<FlightBound>& FlightBounds() {
       {"servo_rate_dps", B::kValue, 20, 5000, "a servo slower than 20 deg/s could not fly; above 5000 deg/s no hobby servo"},
       {"wind_mps[2]", B::kValue, -3, 3, "a steady vertical wind above 3 m/s is no steady flight condition"},
       {"wind_mps[", B::kValue, -15, 15, "a steady wind above 15 m/s (Beaufort 7): a vehicle of this size does not fly in it"},
-      {"battery.thrust_exponent", B::kValue, 0, 4, "thrust falls with the voltage at most as its square (power ~ V^2) and never rises"},
+      {"battery.thrust_exponent", B::kValue, 0, 4, "thrust never rises as the battery sags, and at a fixed command falls about as V^2 (rotor speed ~ V): beyond V^4 is no battery"},
       {"drag.flapping", B::kValue, -1, 1, "a flapping moment above 1 N*m per m/s would pitch a vehicle of this class over at walking speed"},
       {"drag.rotor[", B::kValue, 0, 0.3, "in-plane rotor drag is never negative; above 0.3 per m/s a rotor's drag at 3 m/s would match its thrust"},
   };

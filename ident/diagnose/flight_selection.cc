@@ -135,16 +135,16 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   auto stands = [&](const CauseFit& f) {
     const FlightHypothesis& P = ps[f.hyp[0]];
     if (f.at_bound >= 0) {
-      d->notes.push_back(P.id + ": the replay fits best at c = " + FmtG(f.size[0]) + " " + P.unit + ", the bound of what it can be (" +
-                         P.bound + "): not this cause");
+      d->notes.push_back(P.id + " alone: the replay fits best at c = " + FmtG(f.size[0]) + " " + P.unit + ", the bound of what it can be (" +
+                         P.bound + "): not this cause on its own");
       return false;
     }
     if (std::abs(f.size[0]) < kSignificant * f.se[0]) return false;  // no change, within its standard error
     for (int a = 0; a < 6; ++a)
       if (f.held_rms[a] - null.held_rms[a] >= 0.5 * rows.floor[a]) {
-        d->notes.push_back(P.id + " (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
-                           " worse, " + FmtG(null.held_rms[a]) + " -> " + FmtG(f.held_rms[a]) + ": not this cause (" + kFlightAxis[a] +
-                           " rules it out)");
+        d->notes.push_back(P.id + " alone (c = " + FmtG(f.size[0]) + " " + P.unit + ") makes the held-out residual on " + kFlightAxis[a] +
+                           " worse, " + FmtG(null.held_rms[a]) + " -> " + FmtG(f.held_rms[a]) + ": not this cause on its own (" +
+                           kFlightAxis[a] + " rules it out)");
         return false;
       }
     return true;
