@@ -60,6 +60,7 @@ TempDir::TempDir() {
 }
 TempDir::~TempDir() {
   std::error_code ec;
+  if (std::getenv("FLOAT_KEEP_TEST_DIRS")) return;  // post-mortem: the test's files stay
   std::filesystem::remove_all(path_, ec);
 }
 

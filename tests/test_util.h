@@ -16,7 +16,8 @@ class AllocationGuard {
   size_t count() const;
 };
 
-// A fresh folder under the system temp dir, removed when the object goes away.
+// A fresh folder under the system temp dir, removed when the object goes away;
+// FLOAT_KEEP_TEST_DIRS=1 keeps it (post-mortem of a failed SITL flight: its logs stay).
 class TempDir {
  public:
   TempDir();
