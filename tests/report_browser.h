@@ -6,6 +6,7 @@
 // as one console line that Chromium logs to stderr. The screenshot is kept as an artefact.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -81,22 +82,36 @@ window.addEventListener('load', function () {
   html.insert(head + 6, probe);
   const std::string page = tmp.file("probe.html");
   WriteFile(page, html);
-  const std::string profile = tmp.file("profile");
-  const std::string cmd = std::string("timeout 90 ") + kChromium +
-                          " --headless --no-sandbox --disable-gpu --disable-background-networking"
-                          " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
-                          " --enable-logging=stderr --v=0 --user-data-dir='" +
-                          profile + "' --window-size=" + std::to_string(width) + "," + std::to_string(height) +
-                          " --screenshot='" + png_path + "' 'file://" + page + "' 2>&1";
-  FILE* f = popen(cmd.c_str(), "r");
-  if (!f) {
-    r.why = "cannot start chromium";
+  // Chromium once rendered the page and then hung before writing the screenshot until the
+  // timeout killed it (a CI-like run, 2026-12-18): the browser's hang, not the report's. A second
+  // launch with a fresh profile then, said in the log; the checks below are the same.
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    std::filesystem::remove(png_path);
+    const std::string profile = tmp.file("profile" + std::to_string(attempt));
+    const std::string cmd = std::string("timeout 90 ") + kChromium +
+                            " --headless --no-sandbox --disable-gpu --disable-background-networking"
+                            " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
+                            " --enable-logging=stderr --v=0 --user-data-dir='" +
+                            profile + "' --window-size=" + std::to_string(width) + "," + std::to_string(height) +
+                            " --screenshot='" + png_path + "' 'file://" + page + "' 2>&1";
+    FILE* f = popen(cmd.c_str(), "r");
+    if (!f) {
+      r.why = "cannot start chromium";
+      return r;
+    }
+    r.log.clear();
+    char buf[4096];
+    size_t n;
+    while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.log.append(buf, n);
+    pclose(f);
+    if (std::filesystem::exists(png_path) && r.log.find("FLT_PROBE ") != std::string::npos) break;
+    std::fprintf(stderr, "chromium: no screenshot or probe on launch %d (timeout or crash), %s\n", attempt + 1,
+                 attempt == 0 ? "launching once more" : "giving up");
+  }
+  if (!std::filesystem::exists(png_path)) {
+    r.why = "chromium wrote no screenshot (timeout or crash, twice); its log:\n" + r.log;
     return r;
   }
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) r.log.append(buf, n);
-  pclose(f);
   const size_t p = r.log.find("FLT_PROBE ");
   if (p == std::string::npos) {
     r.why = "no probe output from chromium (timeout or crash); its log:\n" + r.log;
