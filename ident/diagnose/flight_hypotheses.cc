@@ -195,10 +195,9 @@ bool DragFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
   fl.var_unit = "m/s";
   fl.x = r.airspeed_body.col(0);
   fl.S = Zero(ctx);
-  for (int k = 0; k < r.n; ++k) {
-    fl.S(k, 3) = r.airspeed_body(k, 1);
-    fl.S(k, 4) = -r.airspeed_body(k, 0);
-  }
+  sim::PlantParams unit = ctx.plant;  // the plant's own law, per unit of c
+  unit.drag.flapping = 1.0;
+  for (int k = 0; k < r.n; ++k) fl.S.row(k).tail<3>() = sim::FlappingTorque(unit, r.airspeed_body.row(k).transpose()).transpose();
   fl.apply = [](sim::PlantParams* q, double c) { q->drag.flapping += c; };
   ps->push_back(fl);
   return true;
