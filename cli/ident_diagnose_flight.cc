@@ -6,6 +6,8 @@
 #include "cli/commands.h"
 #include "ident/diagnose/flight_adapter.h"
 #include "ident/diagnose/flight_again.h"
+#include "ident/diagnose/flight_experiment.h"
+#include "ident/diagnose/flight_hypotheses.h"
 #include "ident/report/flight_diagnosis_report.h"
 #include "ident/report/flight_report.h"
 #include "runtime/control/vehicle_params.h"
@@ -18,6 +20,12 @@ namespace flt::cli {
 static std::string DefaultDataFileForIdent(const std::string& name) {
   std::error_code ec;
   return std::filesystem::exists("data/" + name, ec) ? "data/" + name : "";
+}
+
+static std::string Joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
 }
 
 static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
@@ -41,14 +49,17 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       "      --json findings.json -o plant.extended.json --report flight-diagnosis.html\n"
       "  float-sim run table-overflight --plant plant.extended.json");
   struct Args {
-    std::string log, model, plant, params, json_out, plant_out, report;
+    std::vector<std::string> logs;
+    std::string model, plant, params, json_out, plant_out, report, experiment;
     std::string scenario, controller;
     uint64_t seed = 0;
     bool no_fly = false;
     diagnose::FlightDiagnoseOptions opt;
   };
   auto a = std::make_shared<Args>();
-  cmd->add_option("log", a->log, "flight log (CSV, float-sim run --log columns)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("log", a->logs, "flight log (CSV, float-sim run --log columns); several: one vehicle's flights,\n"
+                                  "diagnosed jointly (one cause must explain all of them; held-out blocks in each)")
+      ->required()->check(CLI::ExistingFile);
   cmd->add_option("--model", a->model, "the wrench model the vehicle flies with (the scenario is flown again with it);\n"
                                        "not for an airframe plant (its rotors name their maps)");
   cmd->add_option("--plant", a->plant, "plant file the simulation uses (default: data/plant.json)");
@@ -56,6 +67,12 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
   cmd->add_option("--json", a->json_out, "write the findings here (DESIGN.md contract)");
   cmd->add_option("-o,--output", a->plant_out, "write the extended plant file here");
   cmd->add_option("--report", a->report, "write the HTML report here");
+  cmd->add_option("--experiment", a->experiment,
+                  "an ambiguous finding: write the manoeuvre that separates its alternatives here, as a trajectory\n"
+                  "(float-runtime --reference format), chosen from yaw steps, climb steps, height steps over the\n"
+                  "surface, speed sweeps and a hover by the simulated separation of the alternatives' predictions;\n"
+                  "fly it (float-sim run --reference FILE --log B.csv) and diagnose both logs jointly. Where no\n"
+                  "manoeuvre separates them, nothing is written and the measurement that can is named");
   cmd->add_option("--scenario", a->scenario, "scenario to fly again (default: from the log's comment)");
   cmd->add_option("--controller", a->controller, "controller to fly again with (default: from the log's comment)");
   cmd->add_option("--seed", a->seed, "seed to fly again with (default: from the log's comment)");
@@ -79,29 +96,6 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
   cmd->callback([a, status, latency_opt, force_opt, torque_opt]() {
     const std::string c = "diagnose-flight";
     std::string err, text;
-    CsvTable log;
-    if (!ReadWholeFile(a->log, &text, &err) || !ParseCsv(text, a->log, report::FlightColumnSpec, &log, &err)) {
-      *status = Fail(c, err);
-      return;
-    }
-    if (latency_opt->count() == 0) {  // the log says how late its state is
-      for (const auto& cm : log.comments) {
-        const size_t at = cm.find("state latency ");
-        if (at != std::string::npos) a->opt.state_latency_s = std::strtod(cm.c_str() + at + 14, nullptr);
-      }
-    }
-    if (!(a->opt.state_latency_s >= 0 && a->opt.state_latency_s < 1)) {
-      *status = Fail(c, "the state latency must be 0 to 1 s");
-      return;
-    }
-    // Truth-only columns are dropped before anything reads the log.
-    for (int i = static_cast<int>(log.names.size()) - 1; i >= 0; --i) {
-      const std::string& n = log.names[i];
-      if (n.rfind("wt_", 0) == 0 || n.rfind("act_", 0) == 0 || n == "payload_kg") {
-        log.names.erase(log.names.begin() + i);
-        log.cols.erase(log.cols.begin() + i);
-      }
-    }
     std::string plant_path = a->plant.empty() ? DefaultDataFileForIdent("plant.json") : a->plant;
     if (plant_path.empty()) {
       *status = Fail(c, "no plant file given and data/plant.json not found (use --plant FILE)");
@@ -113,6 +107,63 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       return;
     }
     const bool airframe = plant.params.airframe != nullptr;
+    std::vector<CsvTable> logs(a->logs.size());
+    double latency = -1;
+    for (size_t i = 0; i < logs.size(); ++i) {
+      CsvTable& lg = logs[i];
+      if (!ReadWholeFile(a->logs[i], &text, &err) || !ParseCsv(text, a->logs[i], report::FlightColumnSpec, &lg, &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+      double lat = 0;  // the log says how late its state is
+      for (const auto& cm : lg.comments) {
+        const size_t at = cm.find("state latency ");
+        if (at != std::string::npos) lat = std::strtod(cm.c_str() + at + 14, nullptr);
+      }
+      if (latency_opt->count() == 0 && i > 0 && lat != latency) {
+        *status = Fail(c, a->logs[i] + ": its state is " + std::to_string(lat) + " s late, " + a->logs[0] + "'s " +
+                              std::to_string(latency) + " s (give --state-latency-s for all)");
+        return;
+      }
+      latency = lat;
+      // Truth-only columns are dropped before anything reads the log.
+      for (int k = static_cast<int>(lg.names.size()) - 1; k >= 0; --k) {
+        const std::string& n = lg.names[k];
+        if (n.rfind("wt_", 0) == 0 || n.rfind("act_", 0) == 0 || n == "payload_kg") {
+          lg.names.erase(lg.names.begin() + k);
+          lg.cols.erase(lg.cols.begin() + k);
+        }
+      }
+      if (airframe) {  // the ground is no plant key: the rows in the air only
+        std::string note;
+        CsvTable air;
+        if (!diagnose::InAirSegment(lg, plant.params, &air, &note)) {
+          *status = Fail(c, a->logs[i] + ": " + note);
+          return;
+        }
+        if (!note.empty()) std::printf("diagnosed%s: %s\n", logs.size() > 1 ? (" " + a->logs[i]).c_str() : "", note.c_str());
+        lg = std::move(air);
+      }
+    }
+    if (latency_opt->count() == 0) a->opt.state_latency_s = latency;
+    if (!(a->opt.state_latency_s >= 0 && a->opt.state_latency_s < 1)) {
+      *status = Fail(c, "the state latency must be 0 to 1 s");
+      return;
+    }
+    CsvTable log;
+    std::vector<double> offsets = {0.0};
+    if (logs.size() == 1) {
+      log = std::move(logs[0]);
+    } else {
+      if (!diagnose::JoinFlightLogs(logs, &log, &offsets, &err)) {
+        *status = Fail(c, err);
+        return;
+      }
+      std::printf("diagnosed jointly: %zu flights of one vehicle (", logs.size());
+      for (size_t i = 0; i < logs.size(); ++i)
+        std::printf("%s%s from t = %.2f s", i ? ", " : "", a->logs[i].c_str(), logs[i].col("t").front() + offsets[i]);
+      std::printf(" in the joined time line)\n");
+    }
     ModelFile model;
     if (airframe) {  // another multirotor: its rotors carry their maps
       if (!a->model.empty()) {
@@ -141,22 +192,33 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       plant.params.aero.z_upper_m = model.z_upper_m;  // as float-sim flies it
       plant.params.aero.z_lower_m = model.z_lower_m;
     }
-    if (airframe) {  // the ground is no plant key: the rows in the air only
-      std::string note;
-      CsvTable air;
-      if (!diagnose::InAirSegment(log, plant.params, &air, &note)) {
-        *status = Fail(c, a->log + ": " + note);
-        return;
-      }
-      if (!note.empty()) std::printf("diagnosed: %s\n", note.c_str());
-      log = std::move(air);
-    }
     diagnose::FlightDiagnosis d;
     if (!diagnose::DiagnoseFlight(log, plant.params, a->opt, &d, &err)) {
       *status = Fail(c, err);
       return;
     }
     std::printf("%s", diagnose::FormatFlightDiagnosis(d).c_str());
+    nlohmann::json per_log = nlohmann::json::array();
+    if (logs.size() > 1) {  // each flight's own held-out gain: one cause must explain all of them
+      const std::vector<int> seg = d.before.segment_start;
+      for (size_t i = 0; i < seg.size() && i < logs.size(); ++i) {
+        const int k0 = seg[i], k1 = i + 1 < seg.size() ? seg[i + 1] : d.before.n;
+        std::vector<bool> mask(d.before.n, false);
+        for (int k = k0; k < k1; ++k) mask[k] = d.heldout[k];
+        double before[6], after[6];
+        diagnose::HeldoutRmseOf(d.before, mask, before);
+        diagnose::HeldoutRmseOf(d.after, mask, after);
+        std::printf("  %s (held out):", a->logs[i].c_str());
+        nlohmann::json jb = nlohmann::json::object(), ja = nlohmann::json::object();
+        for (int ax = 0; ax < 6; ++ax) {
+          std::printf(" %s %.4g -> %.4g", diagnose::kFlightAxis[ax], before[ax], after[ax]);
+          jb[diagnose::kFlightAxis[ax]] = before[ax];
+          ja[diagnose::kFlightAxis[ax]] = after[ax];
+        }
+        std::printf("\n");
+        per_log.push_back({{"log", a->logs[i]}, {"t_offset_s", offsets[i]}, {"heldout_rmse_before", jb}, {"heldout_rmse_after", ja}});
+      }
+    }
     const bool imu = d.before.force_source == "imu";
     if (imu || airframe)
       std::printf("measured force: %s\n", imu ? "the IMU's specific force (imu_ax..imu_az) times the mass: measured, not differentiated"
@@ -164,7 +226,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
     diagnose::FlownAgain again;
     bool flown = false;
     diagnose::FlightIdentity id;
-    const bool known = diagnose::FlightIdentityFromLog(log, &id);
+    const bool known = logs.size() == 1 && diagnose::FlightIdentityFromLog(log, &id);  // several: no one scenario
     if (!a->scenario.empty()) id.scenario = a->scenario;
     if (!a->controller.empty()) id.controller = a->controller;
     if (a->seed) id.seed = a->seed;
@@ -188,8 +250,61 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         std::printf("  %-22s measured %9.3f  nominal %9.3f  extended %9.3f\n", k.c_str(), v,
                     again.before.count(k) ? again.before.at(k) : NAN, again.after.count(k) ? again.after.at(k) : NAN);
     }
+    nlohmann::json experiment;
+    if (!a->experiment.empty()) {
+      const diagnose::FlightFinding* amb = nullptr;
+      for (const auto& f : d.findings)
+        if (f.engine.ambiguous && !amb) amb = &f;
+      if (!amb) {
+        std::printf("experiment: no finding is ambiguous; %s not written\n", a->experiment.c_str());
+        experiment = {{"designed", false}, {"note", "no finding is ambiguous"}};
+      } else {
+        diagnose::ExperimentSetup es;
+        const std::string params_path = a->params.empty() ? DefaultDataFileForIdent("vehicle.json") : a->params;
+        if (params_path.empty() || !LoadVehicleParams(params_path, &es.params, &err)) {
+          *status = Fail(c, params_path.empty() ? "--experiment flies the alternatives: data/vehicle.json is not in the working "
+                                                  "directory (use --params FILE)"
+                                                : err);
+          return;
+        }
+        es.model = model;
+        diagnose::FlightIdentity fid;
+        if (diagnose::FlightIdentityFromLog(logs.size() == 1 ? log : logs[0], &fid) || !fid.controller.empty()) {
+          if (!fid.controller.empty()) es.controller = fid.controller;
+          es.estimate_state = fid.estimate_state;
+        }
+        for (const auto& cm : log.comments) es.estimate_state |= cm.find("estimated state") != std::string::npos;
+        if (!a->controller.empty()) es.controller = a->controller;
+        es.opt = a->opt;
+        diagnose::FlightExperiment ex;
+        std::printf("experiment: flying %s against %s in the simulator, each manoeuvre %.0f s ...\n", amb->param.c_str(),
+                    amb->engine.alternatives.front().id.c_str(), es.length_s);
+        std::fflush(stdout);
+        if (!diagnose::DesignFlightExperiment(log, d, *amb, es, &ex, &err)) {
+          *status = Fail(c, err);
+          return;
+        }
+        for (const auto& k : ex.candidates)
+          std::printf("  %-22s %s\n", k.name.c_str(),
+                      k.why_not.empty() ? (std::to_string(k.separation_se).substr(0, 6) + " standard errors apart").c_str()
+                                        : ("not flown: " + k.why_not).c_str());
+        std::printf("experiment: %s\n", ex.note.c_str());
+        if (ex.designed) {
+          if (!WriteFileAtomically(a->experiment, FormatTrajectoryCsv(ex.trajectory, diagnose::ExperimentComments(ex)), &err)) {
+            *status = Fail(c, err);
+            return;
+          }
+          std::printf("experiment written: %s\n", a->experiment.c_str());
+        } else {
+          std::printf("experiment: %s not written\n", a->experiment.c_str());
+        }
+        experiment = diagnose::ExperimentJson(ex, ex.designed ? a->experiment : "");
+      }
+    }
     nlohmann::json j = diagnose::FlightFindingsJson(d);
-    j["log"] = a->log;
+    if (!experiment.is_null()) j["experiment_design"] = experiment;
+    j["log"] = a->logs.front();
+    if (logs.size() > 1) j["logs"] = per_log;
     j["plant"] = plant_path;
     j["model"] = a->model;
     if (imu || airframe) j["measured_force"] = imu ? "imu" : "velocity";
@@ -208,9 +323,9 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       ext.params.aero_model = plant.params.aero_model;
       std::string what;
       for (const auto& f : d.findings) what += (what.empty() ? "" : "; ") + f.axis + ": " + f.param + " " + std::to_string(f.value);
-      ext.comment = "extended by float-ident diagnose-flight from " + a->log + " on " + plant_path +
+      ext.comment = "extended by float-ident diagnose-flight from " + Joined(a->logs) + " on " + plant_path +
                     (what.empty() ? " (no finding: unchanged)" : ": " + what);
-      ext.provenance = {{"log", a->log}, {"plant", plant_path}, {"model", a->model}};
+      ext.provenance = {{"log", Joined(a->logs)}, {"plant", plant_path}, {"model", a->model}};
       if (airframe) {  // the base plant's sources travel with it; its maps stay found
         if (!plant.provenance.is_null()) ext.provenance["plant_provenance"] = plant.provenance;
         sim::RebaseAirframeFiles(&ext, plant_path, a->plant_out);
@@ -222,7 +337,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
     }
     if (!a->report.empty()) {
       std::string html;
-      if (!report::FlightDiagnosisReport(d, flown ? &again : nullptr, a->log, report::GnuplotOptions{}, &html, &err) ||
+      if (!report::FlightDiagnosisReport(d, flown ? &again : nullptr, Joined(a->logs), report::GnuplotOptions{}, &html, &err) ||
           !WriteFileAtomically(a->report, html, &err)) {
         *status = Fail(c, err);
         return;

@@ -10,7 +10,7 @@ namespace {
 
 struct RunArgs {
   FlightSetupArgs setup;
-  std::string scenario, controller = "proposed", json, log;
+  std::string scenario, reference, controller = "proposed", json, log;
   bool no_timing = false;
   std::string log_state = "truth";
 };
@@ -27,7 +27,15 @@ int Run(const RunArgs& a) {
   std::string error;
   if (!LoadFlightSetup(a.setup, &su, &error)) return Fail(cmd, error);
   sim::Scenario sc;
-  if (!sim::MakeScenario(a.scenario, su.scenario, &sc, &error)) return Fail(cmd, error);
+  if (a.scenario.empty() == a.reference.empty())
+    return Fail(cmd, "give a scenario name or --reference traj.csv (one of the two)");
+  if (!a.reference.empty()) {
+    TrajectoryReference traj;
+    if (!LoadTrajectoryCsv(a.reference, &traj, &error) || !sim::TrajectoryScenario(traj, a.reference, &sc, &error))
+      return Fail(cmd, error);
+  } else if (!sim::MakeScenario(a.scenario, su.scenario, &sc, &error)) {
+    return Fail(cmd, error);
+  }
   ControllerKind kind;
   if (!ParseControllerKind(a.controller, &kind, &error)) return Fail(cmd, error);
   sim::FlightOptions fo = su.flight;
@@ -74,7 +82,12 @@ void AddRun(CLI::App& app, int* status) {
       "against height; both for diagnose-flight); hover, circle (any airframe: a plant file with an\n"
       "\"airframe\", e.g. --plant data/crazyflie/plant.json, docs/airframes.md). The JSON holds status and the paper's metrics (mm, deg, s)\n"
       "next to the paper's own numbers; the log is one CSV row per 10 ms control step.");
-  c->add_option("scenario", a->scenario, "scenario name")->required();
+  c->add_option("scenario", a->scenario, "scenario name (or --reference)");
+  c->add_option("--reference", a->reference,
+                "fly this trajectory instead of a scenario (float-runtime --reference format: t,x,y,z,vx,vy,vz,\n"
+                "ax,ay,az,yaw_deg; e.g. the experiment float-ident diagnose-flight --experiment wrote),\n"
+                "from its first sample")
+      ->check(CLI::ExistingFile);
   c->add_option("--controller,-c", a->controller, "lca | l1-lca | nlca | proposed")
       ->capture_default_str();
   AddFlightSetupOptions(c, &a->setup);

@@ -14,6 +14,17 @@
 #include "ident/diagnose/roles.h"
 
 namespace flt::diagnose {
+
+void HeldoutRmseOf(const FlightReplay& r, const std::vector<bool>& mask, double out[6]) {
+  for (int a = 0; a < 6; ++a) {
+    double s = 0;
+    int m = 0;
+    for (int k = 0; k < r.n; ++k)
+      if (mask[k]) s += r.residual(k, a) * r.residual(k, a), ++m;
+    out[a] = m ? std::sqrt(s / m) : 0.0;
+  }
+}
+
 namespace {
 
 const char* const* kAxis = kFlightAxis;
@@ -28,16 +39,6 @@ bool Responses(const CsvTable& log, std::set<std::string>* out, std::string* err
   for (const auto& [name, role] : roles.role)
     if (role == Role::kResponse) out->insert(name);
   return true;
-}
-
-void HeldoutRmse(const FlightReplay& r, const std::vector<bool>& mask, double out[6]) {
-  for (int a = 0; a < 6; ++a) {
-    double s = 0;
-    int m = 0;
-    for (int k = 0; k < r.n; ++k)
-      if (mask[k]) s += r.residual(k, a) * r.residual(k, a), ++m;
-    out[a] = m ? std::sqrt(s / m) : 0.0;
-  }
 }
 
 // Moving average over w rows (centred).
@@ -183,8 +184,12 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
       for (int j = std::max(0, k - edge); j < std::min(n, k + edge); ++j) near_edge[j] = true;
   std::vector<int> used;
   std::map<long, int> block_index;
+  // Each segment (a joined log's flights) has its warm-up; an interval spanning a gap is no data.
+  std::vector<double> seg_t0(n, t0);
+  for (size_t g = 0; g < r.segment_start.size(); ++g)
+    for (int k = r.segment_start[g]; k < n; ++k) seg_t0[k] = r.t[r.segment_start[g]];
   for (int k = 0; k < n; ++k) {
-    const bool use = r.t[k] - t0 >= opt.warmup_s && !near_edge[k];
+    const bool use = r.t[k] - seg_t0[k] >= opt.warmup_s && !near_edge[k] && !r.gap[k];
     if (!use) d.heldout[k] = false;
     if (!use) continue;
     used.push_back(k);
@@ -224,8 +229,8 @@ bool DiagnoseFlight(const CsvTable& log_in, const sim::PlantParams& plant, const
   if (!SelectCauses(ctx, ps, rows, candidates, opt, &d, &chosen, error)) return false;
   FindUnexplained(ctx, ps, rows, chosen, &d);
   if (!ReplayFlight(log, d.extended, &d.after, error, opt.smooth_hz)) return false;
-  HeldoutRmse(d.before, d.heldout, d.heldout_rmse_before);
-  HeldoutRmse(d.after, d.heldout, d.heldout_rmse_after);
+  HeldoutRmseOf(d.before, d.heldout, d.heldout_rmse_before);
+  HeldoutRmseOf(d.after, d.heldout, d.heldout_rmse_after);
   std::vector<bool> row_mask(log.rows(), false);
   for (int k = 0; k < n; ++k) row_mask[k] = d.heldout[k];
   d.horizon_before_m = HorizonError(log, plant, opt.horizon_rows, 10, row_mask);

@@ -34,6 +34,7 @@
 // 7, 8, 11, ...: no period, so a manoeuvre repeated every 2 or 4 s appears in both halves; rows
 // within the low-pass kernel of a block edge in neither). No
 // finding has an intercept to hide behind: the base is empty.
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -70,6 +71,12 @@ struct FlightFinding {
   double value = 0, se = 0;     // the parameter change and its standard error
   Finding engine;               // the engine's record (tests, alternatives, evidence)
   std::string experiment;       // how to tell it from its alternatives, as a manoeuvre
+  // An ambiguous finding: the plant with every other named cause (base), with this cause too
+  // (chosen) and with each alternative in its place instead (parallel to engine.alternatives;
+  // null where it is a world change), each at its fitted size: what the experiment design
+  // (flight_experiment.h) flies and compares.
+  std::shared_ptr<const sim::PlantParams> base_plant, chosen_plant;
+  std::vector<std::shared_ptr<const sim::PlantParams>> alternative_plants;
 };
 
 // A residual above the noise floor that no hypothesis explains (DESIGN.md "unexplained").
@@ -100,6 +107,9 @@ struct FlightDiagnosis {
 
 bool DiagnoseFlight(const CsvTable& log, const sim::PlantParams& plant, const FlightDiagnoseOptions& opt,
                     FlightDiagnosis* out, std::string* error);
+
+// Per axis, the residual's RMS over the intervals where mask holds (0 where none).
+void HeldoutRmseOf(const FlightReplay& r, const std::vector<bool>& mask, double out[6]);
 
 // DESIGN.md "diagnose-flight ... --json": findings with "component" = axis and "plant_keys".
 nlohmann::json FlightFindingsJson(const FlightDiagnosis& d);

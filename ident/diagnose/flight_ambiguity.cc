@@ -15,8 +15,10 @@ std::string Manoeuvre(const std::string& a, const std::string& b) {
            "height, e.g. steps between 1.5 and 4 rotor radii over the floor (float-sim scenario ground-steps) or the same "
            "manoeuvre away from any surface and over it (the gain stays, the ground effect changes with h/R)";
   if (has("mass_kg") && (has("rotor_gain:both") || has("rotor_gain:all")))
-    return "no flight manoeuvre separates them: the force the vehicle needs scales with its mass as its thrust with a "
-           "gain of every rotor, in every manoeuvre and on every axis; weigh the vehicle (the gain is then what remains)";
+    return "no translation separates them: the force the vehicle needs scales with its mass as its thrust with a gain of "
+           "every rotor, on every force axis; only the rotors' reaction torque does, where it scales with their thrust (air "
+           "density, an ESC's calibration, not a changed propeller): yaw steps (Tz); or weigh the vehicle (the gain is then "
+           "what remains)";
   if (has("mass_kg") && has("rotor_gain"))
     return "the force the vehicle needs scales with its mass as its thrust with a rotor's gain, in every manoeuvre; one "
            "rotor's gain also changes the yaw torque (Tz): fly long enough for Tz to show it (yaw steps)";

@@ -266,6 +266,8 @@ bool MassFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std
 // centre of mass moving at the same time (hung off-centre). A world change: no plant key.
 bool EventFamily(const FlightContext& ctx, std::vector<FlightHypothesis>* ps, std::string*) {
   const FlightReplay& r = ctx.replay;
+  // A payload belongs to one flight: none in a joined log (several flights diagnosed jointly).
+  if (r.segment_start.size() > 1) return true;
   // Not within 2 s of either end: a change there is a constant over most of the flight.
   for (double te = std::ceil(r.t.front() + 2.0); te < r.t.back() - 2.0; te += 0.5) {
     FlightHypothesis m;

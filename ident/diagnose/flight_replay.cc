@@ -1,5 +1,6 @@
 #include "ident/diagnose/flight_replay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -103,6 +104,7 @@ class ActuatorAero {
   }
   sim::PlantAero& aero() { return aero_; }
   const Vec6& u() const { return u_; }
+  void Reset(const Vec6& u) { u_ = u; }  // a new segment: the actuators at its first command
 
  private:
   const sim::PlantParams& p_;
@@ -141,37 +143,121 @@ bool CheckFlightLog(const CsvTable& log, const sim::PlantParams& plant, std::str
 
 bool CheckFlightLog(const CsvTable& log, std::string* error) { return CheckFlightLog(log, sim::PlantParams{}, error); }
 
+std::vector<int> SegmentStarts(const std::vector<double>& t) {
+  std::vector<int> s = {0};
+  for (size_t k = 1; k < t.size(); ++k)
+    if (t[k] - t[k - 1] > kSegmentGapS) s.push_back(static_cast<int>(k));
+  return s;
+}
+
+bool JoinFlightLogs(const std::vector<CsvTable>& logs, CsvTable* out, std::vector<double>* offsets, std::string* error) {
+  if (logs.empty()) {
+    *error = "no flight log to join";
+    return false;
+  }
+  CsvTable j;
+  j.source = logs.front().source;
+  j.names = logs.front().names;
+  j.cols.assign(j.names.size(), {});
+  offsets->clear();
+  double end = 0;
+  for (size_t i = 0; i < logs.size(); ++i) {
+    const CsvTable& l = logs[i];
+    const int ti = l.find("t");
+    if (ti < 0 || l.rows() < 2) {
+      *error = l.source + ": a flight log to join needs a t column and two rows";
+      return false;
+    }
+    const double off = i == 0 ? 0.0 : end + kJoinGapS - l.cols[ti].front();
+    for (size_t c = 0; c < j.names.size(); ++c) {
+      const int lc = l.find(j.names[c]);
+      if (lc < 0) {
+        *error = l.source + ": has no column '" + j.names[c] + "', which " + logs.front().source +
+                 " has (logs diagnosed jointly are of one vehicle, with the same columns)";
+        return false;
+      }
+      for (double v : l.cols[lc]) j.cols[c].push_back(static_cast<int>(c) == j.find("t") ? v + off : v);
+    }
+    j.line_of_row.insert(j.line_of_row.end(), l.line_of_row.begin(), l.line_of_row.end());
+    for (const auto& cm : l.comments) j.comments.push_back(cm);
+    end = l.cols[ti].back() + off;
+    offsets->push_back(off);
+  }
+  *out = std::move(j);
+  return true;
+}
+
 double KernelSigmaRows(const std::vector<double>& t, double hz) {
   if (!(hz > 0) || t.size() < 2) return 0;
-  const double dt = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  std::vector<double> d(t.size() - 1);
+  for (size_t k = 1; k < t.size(); ++k) d[k - 1] = t[k] - t[k - 1];
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  const double dt = d[d.size() / 2];  // the median: a joined log's gaps do not count
   return std::sqrt(std::log(2.0)) / (2 * M_PI * hz * dt);
 }
 
 void SmoothRows(Eigen::MatrixXd* m, const std::vector<double>& t, double hz) {
   const double sg = KernelSigmaRows(t, hz);
   if (!(sg > 0)) return;
-  const int n = static_cast<int>(m->rows()), h = static_cast<int>(std::ceil(4 * sg));
+  const int rows = static_cast<int>(m->rows()), h = static_cast<int>(std::ceil(4 * sg));
   std::vector<double> w(2 * h + 1);
   for (int j = -h; j <= h; ++j) w[j + h] = std::exp(-0.5 * j * j / (sg * sg));
-  std::vector<double> norm(n), in(n);
-  for (int k = 0; k < n; ++k) {
-    const int a = std::max(0, k - h), b = std::min(n - 1, k + h);
-    for (int i = a; i <= b; ++i) norm[k] += w[i - k + h];
-  }
-  for (int c = 0; c < m->cols(); ++c) {
-    for (int k = 0; k < n; ++k) in[k] = (*m)(k, c);
-    for (int k = 0; k < n; ++k) {
-      const int a = std::max(0, k - h), b = std::min(n - 1, k + h);
-      double acc = 0;
-      for (int i = a; i <= b; ++i) acc += w[i - k + h] * in[i];
-      (*m)(k, c) = acc / norm[k];
+  std::vector<int> starts = SegmentStarts(t);
+  starts.push_back(rows);
+  std::vector<double> norm(rows), in(rows);
+  for (size_t g = 0; g + 1 < starts.size(); ++g) {
+    // Before a gap the last row is the interval that spans it (a replay's t are interval
+    // starts): it is no data, left out (and left as it is).
+    const int s0 = starts[g], s1 = std::min(rows, starts[g + 1]) - (g + 2 < starts.size() ? 1 : 0);
+    for (int k = s0; k < s1; ++k) {
+      const int a = std::max(s0, k - h), b = std::min(s1 - 1, k + h);
+      norm[k] = 0;
+      for (int i = a; i <= b; ++i) norm[k] += w[i - k + h];
+    }
+    for (int c = 0; c < m->cols(); ++c) {
+      for (int k = s0; k < s1; ++k) in[k] = (*m)(k, c);
+      for (int k = s0; k < s1; ++k) {
+        const int a = std::max(s0, k - h), b = std::min(s1 - 1, k + h);
+        double acc = 0;
+        for (int i = a; i <= b; ++i) acc += w[i - k + h] * in[i];
+        (*m)(k, c) = acc / norm[k];
+      }
     }
   }
 }
 
+namespace {
+// Rows [a, b) of a table (comments kept).
+CsvTable RowsOf(const CsvTable& l, size_t a, size_t b) {
+  CsvTable o = l;
+  for (auto& c : o.cols) c = std::vector<double>(c.begin() + a, c.begin() + b);
+  o.line_of_row = std::vector<int>(l.line_of_row.begin() + a, l.line_of_row.begin() + b);
+  return o;
+}
+CsvTable AlignOneSegment(const CsvTable& log, double latency_s);
+}  // namespace
+
 CsvTable AlignStateTime(const CsvTable& log, double latency_s) {
   const int ti = log.find("t");
   if (!(latency_s > 0) || ti < 0 || log.rows() < 2) return log;
+  std::vector<int> starts = SegmentStarts(log.cols[ti]);
+  if (starts.size() == 1) return AlignOneSegment(log, latency_s);
+  starts.push_back(static_cast<int>(log.rows()));
+  CsvTable out = log;
+  for (auto& c : out.cols) c.clear();
+  out.line_of_row.clear();
+  for (size_t g = 0; g + 1 < starts.size(); ++g) {
+    const CsvTable part = AlignOneSegment(RowsOf(log, starts[g], starts[g + 1]), latency_s);
+    for (size_t c = 0; c < out.cols.size(); ++c) out.cols[c].insert(out.cols[c].end(), part.cols[c].begin(), part.cols[c].end());
+    out.line_of_row.insert(out.line_of_row.end(), part.line_of_row.begin(), part.line_of_row.end());
+  }
+  return out;
+}
+
+namespace {
+CsvTable AlignOneSegment(const CsvTable& log, double latency_s) {
+  const int ti = log.find("t");
+  if (log.rows() < 2) return log;
   CsvTable out = log;
   const std::vector<double>& t = log.cols[ti];
   const size_t rows = log.rows();
@@ -204,6 +290,8 @@ CsvTable AlignStateTime(const CsvTable& log, double latency_s) {
   if (out.line_of_row.size() > keep) out.line_of_row.resize(keep);
   return out;
 }
+
+}  // namespace
 
 bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* out, std::string* error,
                   double smooth_hz) {
@@ -242,6 +330,8 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
   r.force_needed.resize(n, 3);
   r.act_rate.resize(n, 6);
   r.sigma.resize(n, 6);
+  r.gap.assign(n, 0);
+  r.segment_start = {0};
   Vec6 u0 = Vec6::Zero();
   for (int i = 0; i < c.n_u; ++i) u0[i] = (*c.u[i])[0];
   ActuatorAero act(p, u0);
@@ -252,6 +342,30 @@ bool ReplayFlight(const CsvTable& log, const sim::PlantParams& p, FlightReplay* 
     if (!(dt > 0)) {
       *error = log.source + ": time does not increase at row " + std::to_string(k + 2);
       return false;
+    }
+    if (dt > kSegmentGapS) {  // between two segments: the one before's values, never fitted
+      r.gap[k] = 1;
+      r.segment_start.push_back(k + 1);
+      const int q = k > 0 ? k - 1 : -1;
+      auto hold = [&](Eigen::MatrixXd& m) {
+        if (q >= 0) m.row(k) = m.row(q);
+        else m.row(k).setZero();
+      };
+      for (Eigen::MatrixXd* m : {&r.measured, &r.predicted, &r.rotor_dgain, &r.airspeed_body, &r.rates, &r.accel_g_body,
+                                 &r.aero_force, &r.force_needed, &r.act_rate, &r.sigma})
+        hold(*m);
+      if (af) hold(r.rotor_thrust);
+      for (int i = 0; i < r.rotors; ++i) {
+        r.h_over_r[i].push_back(q >= 0 ? r.h_over_r[i][q] : 0.0);
+        r.ge_nominal[i].push_back(q >= 0 ? r.ge_nominal[i][q] : 1.0);
+      }
+      r.t.push_back(t0);
+      r.vbat.push_back(q >= 0 ? r.vbat[q] : v0);
+      r.speed.push_back(q >= 0 ? r.speed[q] : 0.0);
+      Vec6 un = Vec6::Zero();
+      for (int i = 0; i < c.n_u; ++i) un[i] = (*c.u[i])[k + 1];
+      act.Reset(un);
+      continue;
     }
     const sim::BodyState s0 = StateAt(c, k), s1 = StateAt(c, k + 1);
     const Quat qm = s0.q.slerp(0.5, s1.q);
@@ -431,6 +545,7 @@ double HorizonError(const CsvTable& log, const sim::PlantParams& p, int horizon,
   int m = 0;
   for (int k0 = 1; k0 + horizon < rows; k0 += stride) {
     if (!mask.empty() && !mask[k0]) continue;
+    if ((*c.t)[k0 + horizon] - (*c.t)[k0] > kSegmentGapS) continue;  // across two segments
     sim::PlantParams q = p;
     q.surfaces.clear();
     sim::BodyState s = StateAt(c, k0);

@@ -38,9 +38,27 @@
 
 namespace flt::diagnose {
 
+// A log may hold several flights of one vehicle, one after another (JoinFlightLogs): a gap in t
+// of more than kSegmentGapS starts a new segment. The replay restarts the actuators at a
+// segment's first command and the low-pass never reaches across a gap; the interval that spans
+// a gap (FlightReplay::gap) holds the values of the one before it and is never fitted.
+constexpr double kSegmentGapS = 1.0;
+constexpr double kJoinGapS = 2.0;  // the gap JoinFlightLogs leaves between two logs
+
+// The first row of each segment of a time column (always 0 first).
+std::vector<int> SegmentStarts(const std::vector<double>& t);
+
+// Several flight logs of one vehicle as one (diagnose-flight's joint diagnosis): each log's
+// time shifted to start kJoinGapS after the previous one's end (offsets[i]: what was added to
+// log i's t, s), the columns of the first log (every other log must have them all; extra
+// columns are dropped), comments of every log. False and a message naming the log otherwise.
+bool JoinFlightLogs(const std::vector<CsvTable>& logs, CsvTable* out, std::vector<double>* offsets, std::string* error);
+
 struct FlightReplay {
   int n = 0;                      // intervals
   std::vector<double> t;          // interval start, s
+  std::vector<char> gap;          // per interval: it spans a gap between segments (left out)
+  std::vector<int> segment_start; // first interval of each segment (0 first)
   Eigen::MatrixXd measured, predicted, residual;  // n x 6 (N, N*m), body frame
   // n x 6 per rotor: d(wrench)/d(rotor gain) of rotor i in columns 6i..6i+5 (the FLOAT: upper,
   // lower; an airframe: its rotors in order).
@@ -63,16 +81,19 @@ struct FlightReplay {
 };
 
 // The zero-phase Gaussian low-pass with its -3 dB point at hz, over the rows of m (each column
-// a series sampled at the times t, nearly uniform); near the ends the kernel is renormalised
-// over the rows there are. hz <= 0: no change. Its standard deviation in rows is
-// KernelSigmaRows (sqrt(ln 2) / (2 pi hz dt)).
+// a series sampled at the times t, nearly uniform), each segment (SegmentStarts) on its own
+// (t are a replay's interval starts: the last row before a gap spans it and is left out);
+// near a segment's ends the kernel is renormalised over the rows there are. hz <= 0: no
+// change. Its standard deviation in rows is KernelSigmaRows (sqrt(ln 2) / (2 pi hz dt), dt the
+// median step).
 void SmoothRows(Eigen::MatrixXd* m, const std::vector<double>& t, double hz);
 double KernelSigmaRows(const std::vector<double>& t, double hz);
 
 // The log with its state columns (x y z, vx vy vz, qw..qz, wx wy wz and the heights h_upper,
 // h_lower, derived from the state) moved earlier by latency_s: row k then holds the state
 // logged at t_k + latency_s (linear interpolation; the quaternion renormalised), the state the
-// vehicle had at t_k when the estimator is latency_s late. Rows past the last state are dropped.
+// vehicle had at t_k when the estimator is latency_s late. Rows past the last state are dropped
+// (of each segment: a joined log's flights are aligned one by one).
 CsvTable AlignStateTime(const CsvTable& log, double latency_s);
 
 // The columns a replay through `plant` needs (the FLOAT's without it); the error names what is missing.

@@ -287,6 +287,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
   for (size_t j = 0; j < M.hyp.size(); ++j) {
     const FlightHypothesis& P = ps[M.hyp[j]];
     std::vector<Alternative> alts;
+    std::vector<std::shared_ptr<const sim::PlantParams>> alt_plants;
     int sized = 0;
     for (const CauseFit& s : single) {
       const int h = s.hyp[0];
@@ -307,6 +308,12 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
       double dl = 0;
       if (!AsGood(M, alt, rows, opt.engine.ambiguity_log_ratio, log_n * (Parameters(ps, alt.hyp) - Parameters(ps, M.hyp)), &dl))
         continue;
+      std::shared_ptr<sim::PlantParams> alt_plant = std::make_shared<sim::PlantParams>(ctx.plant);
+      for (size_t i = 0; i < alt.hyp.size() && alt_plant; ++i) {
+        if (ps[alt.hyp[i]].apply) ps[alt.hyp[i]].apply(alt_plant.get(), alt.size[i]);
+        else alt_plant.reset();
+      }
+      alt_plants.push_back(alt_plant);
       Alternative al;
       al.id = ps[h].id;
       al.cause = ps[h].cause;
@@ -328,6 +335,7 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
     for (int a = 0; a < 6; ++a)
       if (contrib[a] / rows.floor[a] > best_ratio) best_ratio = contrib[a] / rows.floor[a], best_axis = a;
     const double ev = Evidence(without, M, rows, log_n * (Parameters(ps, M.hyp) - Parameters(ps, rest_h)));
+    std::shared_ptr<const sim::PlantParams> base_plant, chosen_plant;
     for (int a = 0; a < 6; ++a) {
       if (a != best_axis && contrib[a] < rows.floor[a]) continue;
       FlightFinding ff = FindingOf(P, kFlightAxis[a], M.size[j], M.se[j]);
@@ -354,7 +362,25 @@ bool SelectCauses(const FlightContext& ctx, const std::vector<FlightHypothesis>&
         en.evidence_before.push_back(without.e(k, a));
         en.evidence_after.push_back(M.e(k, a));
       }
-      if (en.ambiguous) ff.experiment = Manoeuvre(P.id, alts.front().id);
+      if (en.ambiguous) {
+        ff.experiment = Manoeuvre(P.id, alts.front().id);
+        ff.alternative_plants = alt_plants;
+        if (!base_plant) {
+          auto b = std::make_shared<sim::PlantParams>(ctx.plant);
+          bool world = false;
+          for (size_t i = 0; i < rest_h.size(); ++i) {
+            if (ps[rest_h[i]].apply) ps[rest_h[i]].apply(b.get(), rest_c[i]);
+            else world = true;
+          }
+          if (!world && P.apply) {
+            auto ch = std::make_shared<sim::PlantParams>(*b);
+            P.apply(ch.get(), M.size[j]);
+            base_plant = b, chosen_plant = ch;
+          }
+        }
+        ff.base_plant = base_plant;
+        ff.chosen_plant = chosen_plant;
+      }
       d->findings.push_back(ff);
     }
     if (P.apply)

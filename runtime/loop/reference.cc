@@ -112,4 +112,21 @@ bool LoadTrajectoryCsv(const std::string& path, TrajectoryReference* out, std::s
   return ParseTrajectoryCsv(text, path, out, error);
 }
 
+std::string FormatTrajectoryCsv(const std::vector<ReferenceSample>& samples, const std::vector<std::string>& comments) {
+  std::string o;
+  for (const auto& c : comments) o += "# " + c + "\n";
+  o += "t,x,y,z,vx,vy,vz,ax,ay,az,yaw_deg\n";
+  for (const auto& s : samples) {
+    const Eigen::Matrix3d R = s.q.toRotationMatrix();
+    const double v[11] = {s.t, s.p.x(), s.p.y(), s.p.z(), s.v.x(), s.v.y(), s.v.z(), s.a.x(), s.a.y(), s.a.z(),
+                          std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI};
+    for (int k = 0; k < 11; ++k) {
+      if (k) o += ',';
+      AppendNumber(&o, v[k]);
+    }
+    o += '\n';
+  }
+  return o;
+}
+
 }  // namespace flt

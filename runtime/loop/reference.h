@@ -41,5 +41,7 @@ class TrajectoryReference {
 bool ParseTrajectoryCsv(std::string_view text, const std::string& source, TrajectoryReference* out,
                         std::string* error);
 bool LoadTrajectoryCsv(const std::string& path, TrajectoryReference* out, std::string* error);
+// The trajectory CSV of samples (the yaw taken from each attitude), the comments first as '#' lines.
+std::string FormatTrajectoryCsv(const std::vector<ReferenceSample>& samples, const std::vector<std::string>& comments);
 
 }  // namespace flt

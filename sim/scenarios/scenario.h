@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "runtime/control/geometric.h"
+#include "runtime/loop/reference.h"
 #include "sim/flight/truth_plant.h"
 
 namespace flt::sim {
@@ -55,6 +56,11 @@ std::vector<std::string> ScenarioNames();
 std::vector<std::string> AirframeScenarioNames();
 bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario* out,
                   std::string* error);
+
+// A trajectory (float-runtime --reference traj.csv, runtime/loop/reference.h) as a scenario named
+// `name`: flown from its first sample (at rest there), as long as it lasts, evaluated after its
+// first second; no world change. False where it lasts under 2 s.
+bool TrajectoryScenario(const TrajectoryReference& traj, const std::string& name, Scenario* out, std::string* error);
 
 // Smooth 0 -> 1 over [0, 1] (C2 quintic), with derivatives.
 double SmoothStep(double s, double* ds = nullptr, double* dds = nullptr);

@@ -513,6 +513,24 @@ std::vector<std::string> ScenarioNames() {
           "payload-200g", "long-hover", "tether", "drawer", "vertical-steps", "ground-steps"};
 }
 
+bool TrajectoryScenario(const TrajectoryReference& traj, const std::string& name, Scenario* out, std::string* error) {
+  if (!(traj.duration() >= 2.0)) {
+    *error = name + ": the trajectory lasts " + std::to_string(traj.duration()) + " s; a flight needs at least 2 s";
+    return false;
+  }
+  Scenario s;
+  s.name = name;
+  s.summary = "the trajectory " + name;
+  s.duration_s = traj.duration();
+  s.eval_start_s = 1.0;
+  auto ref = std::make_shared<TrajectoryReference>(traj);
+  s.reference = [ref](double t, ControlReference* r) { ref->Sample(t, r); };
+  s.failure_criterion = "position error > 0.5 m or tilt > 35 deg";
+  s.note = "a trajectory file, not one of the paper's experiments";
+  *out = std::move(s);
+  return true;
+}
+
 bool MakeScenario(const std::string& name, const ScenarioOptions& opt, Scenario* out,
                   std::string* error) {
   Scenario s;

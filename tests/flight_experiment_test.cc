@@ -1,0 +1,249 @@
+// The loop that settles an ambiguous flight finding (issue 22, flight side): a flight hides one
+// cause of a pair the diagnosis reports as ambiguous; diagnose-flight designs the manoeuvre that
+// separates the pair (flight_experiment.h), the simulator flies it with the true plant, and the
+// joint diagnosis of both logs must name the true cause alone, with the right sign and within
+// 3 SE, the designed flight meeting its predicted separation. Also the pieces it rests on: a
+// joined log replays each flight as if alone, and the trajectory file round-trips.
+// FLOAT_EXPERIMENT_SEEDS=N (default 1) sets the seeds per pair; the rates are printed.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <string>
+
+#include "ident/diagnose/flight_adapter.h"
+#include "ident/diagnose/flight_experiment.h"
+#include "sim/flight/flight_sim.h"
+#include "sim/plant/plant_file.h"
+#include "sim/scenarios/scenario.h"
+#include "tests/sim_test_model.h"
+
+namespace flt::diagnose {
+namespace {
+
+struct Inputs {
+  ModelFile model;
+  VehicleParams params;
+  sim::PlantParams nominal;
+};
+
+const Inputs& Load() {
+  static Inputs in = [] {
+    Inputs x;
+    std::string err;
+    EXPECT_TRUE(test::LoadSimTestInputs(&x.model, &x.params, &err)) << err;
+    sim::PlantFile f;
+    EXPECT_TRUE(sim::LoadPlantFile(std::string(FLOAT_SOURCE_DIR) + "/data/plant.json", &f, &err)) << err;
+    x.nominal = f.params;
+    x.nominal.aero.z_upper_m = x.model.z_upper_m;
+    x.nominal.aero.z_lower_m = x.model.z_lower_m;
+    return x;
+  }();
+  return in;
+}
+
+using Effect = std::function<void(sim::PlantParams*)>;
+
+// What a vehicle logs (the estimator's state, 10 ms late), without the simulator's truth columns.
+CsvTable Fly(const sim::Scenario& sc, const Effect& effect, uint64_t seed) {
+  const Inputs& in = Load();
+  sim::FlightOptions fo;
+  fo.seed = seed;
+  fo.log_timing = false;
+  fo.log_state = sim::LogState::kEstimate;
+  fo.plant = in.nominal;
+  if (effect) effect(&*fo.plant);
+  sim::FlightResult r;
+  std::string err;
+  ControllerKind kind;
+  EXPECT_TRUE(ParseControllerKind("proposed", &kind, &err)) << err;
+  EXPECT_TRUE(sim::RunFlight(sc, kind, in.params, in.model, fo, &r, &err)) << err;
+  CsvTable t = r.log;
+  for (int i = static_cast<int>(t.names.size()) - 1; i >= 0; --i)
+    if (t.names[i].rfind("wt_", 0) == 0 || t.names[i].rfind("act_", 0) == 0 || t.names[i] == "payload_kg") {
+      t.names.erase(t.names.begin() + i);
+      t.cols.erase(t.cols.begin() + i);
+    }
+  t.source = sc.name;
+  return t;
+}
+
+CsvTable FlyScenario(const std::string& name, const Effect& effect, uint64_t seed) {
+  sim::Scenario sc;
+  std::string err;
+  EXPECT_TRUE(sim::MakeScenario(name, sim::ScenarioOptions{}, &sc, &err)) << err;
+  return Fly(sc, effect, seed);
+}
+
+FlightDiagnoseOptions Options() {
+  FlightDiagnoseOptions o;
+  o.state_latency_s = sim::EstimatorParams{}.latency_s;
+  return o;
+}
+
+int Seeds() {
+  const char* s = std::getenv("FLOAT_EXPERIMENT_SEEDS");
+  return s ? std::max(1, std::atoi(s)) : 1;
+}
+
+// Two flights joined: every interval of the second replays as the second alone (actuators
+// restarted at its first command, the low-pass not reaching across the gap), the first's
+// likewise up to the interval that spans the gap, which is marked and never used.
+TEST(FlightExperiment, AJoinedLogReplaysEachFlightAsIfAlone) {
+  const CsvTable a = FlyScenario("vertical-steps", nullptr, 1), b = FlyScenario("vertical-steps", nullptr, 2);
+  CsvTable j;
+  std::vector<double> off;
+  std::string err;
+  ASSERT_TRUE(JoinFlightLogs({a, b}, &j, &off, &err)) << err;
+  ASSERT_EQ(j.rows(), a.rows() + b.rows());
+  EXPECT_NEAR(off[1], a.col("t").back() + kJoinGapS - b.col("t").front(), 1e-9);
+  FlightReplay ra, rb, rj;
+  const double hz = FlightDiagnoseOptions{}.smooth_hz;
+  ASSERT_TRUE(ReplayFlight(a, Load().nominal, &ra, &err, hz)) << err;
+  ASSERT_TRUE(ReplayFlight(b, Load().nominal, &rb, &err, hz)) << err;
+  ASSERT_TRUE(ReplayFlight(j, Load().nominal, &rj, &err, hz)) << err;
+  ASSERT_EQ(rj.segment_start, (std::vector<int>{0, ra.n + 1}));
+  EXPECT_TRUE(rj.gap[ra.n]);
+  double worst = 0, worst_b = 0;
+  int at = -1;
+  for (int k = 0; k < ra.n; ++k) {
+    const double e = (rj.residual.row(k) - ra.residual.row(k)).cwiseAbs().maxCoeff();
+    if (e > worst) worst = e, at = k;
+  }
+  for (int k = 0; k < rb.n; ++k) worst_b = std::max(worst_b, (rj.residual.row(ra.n + 1 + k) - rb.residual.row(k)).cwiseAbs().maxCoeff());
+  EXPECT_LT(worst, 1e-9) << "N or N*m, at interval " << at << " of " << ra.n;
+  EXPECT_LT(worst_b, 1e-9) << "N or N*m";
+  // The state alignment (estimator latency) aligns each flight within itself.
+  const CsvTable aj = AlignStateTime(j, 0.01), aa = AlignStateTime(a, 0.01), ab = AlignStateTime(b, 0.01);
+  EXPECT_EQ(aj.rows(), aa.rows() + ab.rows());
+  EXPECT_DOUBLE_EQ(aj.col("z")[aa.rows()], ab.col("z")[0]);
+  // Logs of different vehicles' columns are refused, naming the column.
+  CsvTable c = b;
+  c.names.erase(c.names.begin() + c.find("vbat"));
+  c.cols.erase(c.cols.begin() + b.find("vbat"));
+  c.source = "other.csv";
+  EXPECT_FALSE(JoinFlightLogs({a, c}, &j, &off, &err));
+  EXPECT_NE(err.find("other.csv: has no column 'vbat'"), std::string::npos) << err;
+}
+
+TEST(FlightExperiment, TheTrajectoryFileRoundTrips) {
+  std::vector<ReferenceSample> s(301);
+  for (size_t k = 0; k < s.size(); ++k) {
+    const double t = k * 0.01;
+    s[k].t = t;
+    s[k].p = Vec3(0.1 * t, -0.2 * t * t, 1 + 0.3 * std::sin(t));
+    s[k].v = Vec3(0.1, -0.4 * t, 0.3 * std::cos(t));
+    s[k].a = Vec3(0, -0.4, -0.3 * std::sin(t));
+    s[k].q = Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * t, Vec3::UnitZ()));
+  }
+  const std::string text = FormatTrajectoryCsv(s, {"a comment"});
+  TrajectoryReference r;
+  std::string err;
+  ASSERT_TRUE(ParseTrajectoryCsv(text, "t.csv", &r, &err)) << err;
+  ASSERT_EQ(r.samples().size(), s.size());
+  for (size_t k = 0; k < s.size(); ++k) {
+    EXPECT_LT((r.samples()[k].p - s[k].p).norm(), 1e-12);
+    EXPECT_LT((r.samples()[k].a - s[k].a).norm(), 1e-12);
+    EXPECT_LT(r.samples()[k].q.angularDistance(s[k].q), 1e-9);
+  }
+  sim::Scenario sc;
+  EXPECT_TRUE(sim::TrajectoryScenario(r, "t.csv", &sc, &err)) << err;
+  EXPECT_DOUBLE_EQ(sc.duration_s, 3.0);
+  s.resize(101);
+  ASSERT_TRUE(r.Set(s, &err)) << err;
+  EXPECT_FALSE(sim::TrajectoryScenario(r, "short.csv", &sc, &err));
+  EXPECT_NE(err.find("at least 2 s"), std::string::npos) << err;
+}
+
+const FlightFinding* Ambiguous(const FlightDiagnosis& d) {
+  for (const auto& f : d.findings)
+    if (f.engine.ambiguous) return &f;
+  return nullptr;
+}
+
+// One pair: the flight of `scenario` hides `effect`; the first diagnosis must be ambiguous
+// between `truth` and `other`; then the designed experiment, flown with the true plant, and the
+// joint diagnosis. Returns whether every step held (each failure says why).
+bool SettlesThePair(const std::string& scenario, const Effect& effect, const std::string& truth, const std::string& other,
+                    double truth_value, uint64_t seed) {
+  const CsvTable first = FlyScenario(scenario, effect, seed);
+  FlightDiagnosis d;
+  std::string err;
+  EXPECT_TRUE(DiagnoseFlight(first, Load().nominal, Options(), &d, &err)) << err;
+  const FlightFinding* f = Ambiguous(d);
+  if (!f) {
+    ADD_FAILURE() << "seed " << seed << ": not ambiguous: " << FormatFlightDiagnosis(d);
+    return false;
+  }
+  bool pair = (f->param == truth || f->param == other);
+  bool alt = false;
+  for (const auto& a : f->engine.alternatives) alt |= a.id == (f->param == truth ? other : truth);
+  EXPECT_TRUE(pair && alt) << "seed " << seed << ": " << FormatFlightDiagnosis(d);
+  ExperimentSetup es;
+  es.params = Load().params;
+  es.model = Load().model;
+  es.estimate_state = true;
+  es.opt = Options();
+  FlightExperiment ex;
+  EXPECT_TRUE(DesignFlightExperiment(first, d, *f, es, &ex, &err)) << err;
+  if (!ex.designed) {
+    ADD_FAILURE() << "seed " << seed << ": no experiment: " << ex.note;
+    return false;
+  }
+  EXPECT_GE(ex.separation_se, kMinSeparationSe) << ex.note;
+  TrajectoryReference traj;
+  sim::Scenario sc;
+  EXPECT_TRUE(traj.Set(ex.trajectory, &err) && sim::TrajectoryScenario(traj, "experiment.csv", &sc, &err)) << err;
+  const CsvTable second = Fly(sc, effect, seed + 100);
+  // The prediction met: the flown experiment separates the two as sized on the first flight by
+  // at least half the predicted standard errors (the noise of one flight, not the design's).
+  double met = 0, diff[6];
+  int rows = 0;
+  EXPECT_TRUE(SeparationOnLog(second, *f->base_plant, *f->chosen_plant, *f->alternative_plants.front(), d, Options(), &met, diff,
+                              &rows, &err))
+      << err;
+  EXPECT_GE(met, 0.5 * ex.separation_se) << ex.note;
+  CsvTable joined;
+  std::vector<double> off;
+  EXPECT_TRUE(JoinFlightLogs({first, second}, &joined, &off, &err)) << err;
+  FlightDiagnosis dj;
+  EXPECT_TRUE(DiagnoseFlight(joined, Load().nominal, Options(), &dj, &err)) << err;
+  const FlightFinding* named = nullptr;
+  for (const auto& g : dj.findings)
+    if (g.param == truth || g.param == other) named = named ? named : &g;
+  const bool right = named && named->param == truth && !named->engine.ambiguous &&
+                     std::abs(named->value - truth_value) <= 3 * named->se + 1e-12 && named->value * truth_value > 0;
+  EXPECT_TRUE(right) << "seed " << seed << ", experiment " << ex.name << " (" << ex.separation_se
+                     << " SE): " << FormatFlightDiagnosis(dj);
+  return right && pair && alt && met >= 0.5 * ex.separation_se;
+}
+
+// One motor's lag against both motors' (climb steps change both rotors' thrust together): the
+// upper motor 25 ms slower. The design picks a yaw manoeuvre (the rotors' thrusts apart, Tz).
+TEST(FlightExperiment, OneMotorsLagAgainstBothMotorsIsSettledByTheDesignedFlight) {
+  int ok = 0;
+  for (int seed = 1; seed <= Seeds(); ++seed)
+    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->motor_tau_s[0] += 0.025; }, "motor_tau_s[0]",
+                         "motor_tau_s[both]", 0.025, seed);
+  std::printf("[rates] upper motor +25 ms vs both motors: settled by the designed flight %d/%d\n", ok, Seeds());
+}
+
+// Mass against a thrust gain of both rotors: proportional in every translation (the force needed
+// scales with the mass as the thrust with the gain), so the first flight cannot tell them
+// apart. The rotors' reaction torque scales with their thrust gain and not with the mass: a yaw
+// manoeuvre separates them in this plant (as long as a real vehicle's torque scales with its
+// thrust: air density, an ESC's calibration; a different propeller need not).
+TEST(FlightExperiment, MassAgainstAThrustGainOfBothRotorsIsSettledThroughTheYawTorque) {
+  int ok = 0, n = 0;
+  for (int seed = 1; seed <= Seeds(); ++seed) {
+    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->body.mass += 0.1; }, "mass_kg", "rotor_gain:both", 0.1, seed);
+    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->aero.rotor_gain = {0.95, 0.95}; }, "rotor_gain:both",
+                         "mass_kg", -0.05, seed);
+    n += 2;
+  }
+  std::printf("[rates] mass +100 g / thrust -5%% of both rotors: settled by the designed flight %d/%d\n", ok, n);
+}
+
+}  // namespace
+}  // namespace flt::diagnose
