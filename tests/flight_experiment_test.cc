@@ -17,7 +17,10 @@
 #include "sim/flight/flight_sim.h"
 #include "sim/plant/plant_file.h"
 #include "sim/scenarios/scenario.h"
+#include <nlohmann/json.hpp>
+
 #include "tests/sim_test_model.h"
+#include "tests/test_util.h"
 
 namespace flt::diagnose {
 namespace {
@@ -243,6 +246,52 @@ TEST(FlightExperiment, MassAgainstAThrustGainOfBothRotorsIsSettledThroughTheYawT
     n += 2;
   }
   std::printf("[rates] mass +100 g / thrust -5%% of both rotors: settled by the designed flight %d/%d\n", ok, n);
+}
+
+// The README's four commands, through the tools' own files: the first diagnosis writes the
+// experiment, the simulator flies it, the joint diagnosis names one cause; and the errors a user
+// meets on the way.
+TEST(FlightExperiment, TheFourCommandLoopRunsThroughTheToolsFiles) {
+  test::TempDir dir;
+  const std::string src = FLOAT_SOURCE_DIR, model = src + "/data/model.json", plant = src + "/data/plant.json";
+  std::string text = test::ReadFile(plant);
+  const std::string nominal = "\"motor_tau_s\": [0.035, 0.035]";
+  const size_t at = text.find(nominal);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, nominal.size(), "\"motor_tau_s\": [0.06, 0.035]");
+  test::WriteFile(dir.file("lag.json"), text);
+  auto run = [](const std::string& tool, const std::string& args) {
+    const test::RunResult r = test::RunTool(tool, args);
+    EXPECT_EQ(r.status, 0) << tool << " " << args << "\n" << r.out;
+    return r;
+  };
+  run("float-sim", "run vertical-steps --plant " + dir.file("lag.json") + " --log-state estimate --no-timing --log " + dir.file("a.csv"));
+  const test::RunResult d1 = run("float-ident", "diagnose-flight " + dir.file("a.csv") + " --model " + model + " --plant " + plant +
+                                                     " --params " + src + "/data/vehicle.json --experiment " + dir.file("exp.csv") +
+                                                     " --json " + dir.file("a.json"));
+  ASSERT_TRUE(test::FileExists(dir.file("exp.csv"))) << d1.out;
+  const nlohmann::json j1 = nlohmann::json::parse(test::ReadFile(dir.file("a.json")));
+  ASSERT_TRUE(j1.contains("experiment_design")) << j1.dump(1);
+  const nlohmann::json& e = j1["experiment_design"];
+  EXPECT_TRUE(e["designed"].get<bool>());
+  EXPECT_GE(e["predicted_separation_se"].get<double>(), kMinSeparationSe);
+  EXPECT_NE(test::ReadFile(dir.file("exp.csv")).find("# predicted separation"), std::string::npos);
+  run("float-sim", "run --reference " + dir.file("exp.csv") + " --plant " + dir.file("lag.json") +
+                       " --log-state estimate --no-timing --seed 7 --log " + dir.file("b.csv"));
+  const test::RunResult d2 = run("float-ident", "diagnose-flight " + dir.file("a.csv") + " " + dir.file("b.csv") + " --model " + model +
+                                                     " --plant " + plant + " --json " + dir.file("ab.json"));
+  const nlohmann::json j2 = nlohmann::json::parse(test::ReadFile(dir.file("ab.json")));
+  ASSERT_EQ(j2["logs"].size(), 2u) << j2.dump(1);
+  bool named = false, amb = false;
+  for (const auto& f : j2["findings"]) {
+    named |= f["parameter"] == "motor_tau_s[0]";
+    amb |= f["ambiguous"].get<bool>();
+  }
+  EXPECT_TRUE(named && !amb) << d2.out;
+  // Two ways to name the flight, or logs of two vehicles: refused, saying why.
+  const test::RunResult both = test::RunTool("float-sim", "run hover --reference " + dir.file("exp.csv"));
+  EXPECT_NE(both.status, 0);
+  EXPECT_NE(both.out.find("one of the two"), std::string::npos) << both.out;
 }
 
 }  // namespace
