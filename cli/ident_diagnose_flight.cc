@@ -251,6 +251,8 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
                     again.before.count(k) ? again.before.at(k) : NAN, again.after.count(k) ? again.after.at(k) : NAN);
     }
     nlohmann::json experiment;
+    diagnose::FlightExperiment ex;
+    bool designed_any = false;
     if (!a->experiment.empty()) {
       const diagnose::FlightFinding* amb = nullptr;
       for (const auto& f : d.findings)
@@ -276,7 +278,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         for (const auto& cm : log.comments) es.estimate_state |= cm.find("estimated state") != std::string::npos;
         if (!a->controller.empty()) es.controller = a->controller;
         es.opt = a->opt;
-        diagnose::FlightExperiment ex;
+        designed_any = true;
         std::printf("experiment: flying %s against %s in the simulator, each manoeuvre %.0f s ...\n", amb->param.c_str(),
                     amb->engine.alternatives.front().id.c_str(), es.length_s);
         std::fflush(stdout);
@@ -337,7 +339,8 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
     }
     if (!a->report.empty()) {
       std::string html;
-      if (!report::FlightDiagnosisReport(d, flown ? &again : nullptr, Joined(a->logs), report::GnuplotOptions{}, &html, &err) ||
+      if (!report::FlightDiagnosisReport(d, flown ? &again : nullptr, Joined(a->logs), report::GnuplotOptions{}, &html, &err,
+                                         designed_any ? &ex : nullptr) ||
           !WriteFileAtomically(a->report, html, &err)) {
         *status = Fail(c, err);
         return;

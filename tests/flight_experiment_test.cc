@@ -168,9 +168,12 @@ const FlightFinding* Ambiguous(const FlightDiagnosis& d) {
 // One pair: the flight of `scenario` hides `effect`; the first diagnosis must be ambiguous
 // between `truth` and `other`; then the designed experiment, flown with the true plant, and the
 // joint diagnosis. Returns whether every step held (each failure says why).
-bool SettlesThePair(const std::string& scenario, const Effect& effect, const std::string& truth, const std::string& other,
+bool Is(const std::string& id, const std::string& prefix) { return id.rfind(prefix, 0) == 0; }
+
+// truth, other: hypothesis ids or their prefixes ("ground_effect:lower" for any of its shapes);
+// truth_value NaN: a law, any size.
+bool SettlesThePair(const CsvTable& first, const Effect& effect, const std::string& truth, const std::string& other,
                     double truth_value, uint64_t seed) {
-  const CsvTable first = FlyScenario(scenario, effect, seed);
   FlightDiagnosis d;
   std::string err;
   EXPECT_TRUE(DiagnoseFlight(first, Load().nominal, Options(), &d, &err)) << err;
@@ -179,9 +182,9 @@ bool SettlesThePair(const std::string& scenario, const Effect& effect, const std
     ADD_FAILURE() << "seed " << seed << ": not ambiguous: " << FormatFlightDiagnosis(d);
     return false;
   }
-  bool pair = (f->param == truth || f->param == other);
+  bool pair = Is(f->param, truth) || Is(f->param, other);
   bool alt = false;
-  for (const auto& a : f->engine.alternatives) alt |= a.id == (f->param == truth ? other : truth);
+  for (const auto& a : f->engine.alternatives) alt |= Is(a.id, Is(f->param, truth) ? other : truth);
   EXPECT_TRUE(pair && alt) << "seed " << seed << ": " << FormatFlightDiagnosis(d);
   ExperimentSetup es;
   es.params = Load().params;
@@ -214,9 +217,14 @@ bool SettlesThePair(const std::string& scenario, const Effect& effect, const std
   EXPECT_TRUE(DiagnoseFlight(joined, Load().nominal, Options(), &dj, &err)) << err;
   const FlightFinding* named = nullptr;
   for (const auto& g : dj.findings)
-    if (g.param == truth || g.param == other) named = named ? named : &g;
-  const bool right = named && named->param == truth && !named->engine.ambiguous &&
-                     std::abs(named->value - truth_value) <= 3 * named->se + 1e-12 && named->value * truth_value > 0;
+    if (Is(g.param, truth) || Is(g.param, other)) named = named ? named : &g;
+  const bool sized = std::isnan(truth_value) ||
+                     (std::abs(named ? named->value - truth_value : 1e300) <= 3 * (named ? named->se : 0) + 1e-12 && named->value * truth_value > 0);
+  const bool right = named && Is(named->param, truth) && !named->engine.ambiguous && sized;
+  std::printf("  seed %llu: %s ambiguous with %s; experiment %s, %.1f SE predicted (this flight %.1f), %.1f met; joint: %s %+.5g +- %.2g%s\n",
+              static_cast<unsigned long long>(seed), f->param.c_str(), ex.alternative.c_str(), ex.name.c_str(), ex.separation_se,
+              ex.this_flight_se, met, named ? named->param.c_str() : "nothing", named ? named->value : 0.0, named ? named->se : 0.0,
+              named && named->engine.ambiguous ? " (ambiguous)" : "");
   EXPECT_TRUE(right) << "seed " << seed << ", experiment " << ex.name << " (" << ex.separation_se
                      << " SE): " << FormatFlightDiagnosis(dj);
   return right && pair && alt && met >= 0.5 * ex.separation_se;
@@ -225,11 +233,35 @@ bool SettlesThePair(const std::string& scenario, const Effect& effect, const std
 // One motor's lag against both motors' (climb steps change both rotors' thrust together): the
 // upper motor 25 ms slower. The design picks a yaw manoeuvre (the rotors' thrusts apart, Tz).
 TEST(FlightExperiment, OneMotorsLagAgainstBothMotorsIsSettledByTheDesignedFlight) {
+  const Effect lag = [](sim::PlantParams* p) { p->motor_tau_s[0] += 0.025; };
   int ok = 0;
   for (int seed = 1; seed <= Seeds(); ++seed)
-    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->motor_tau_s[0] += 0.025; }, "motor_tau_s[0]",
-                         "motor_tau_s[both]", 0.025, seed);
+    ok += SettlesThePair(FlyScenario("vertical-steps", lag, seed), lag, "motor_tau_s[0]", "motor_tau_s[both]", 0.025, seed);
   std::printf("[rates] upper motor +25 ms vs both motors: settled by the designed flight %d/%d\n", ok, Seeds());
+}
+
+// The first `seconds` of a flight.
+CsvTable First(CsvTable t, double seconds) {
+  size_t rows = 0;
+  while (rows < t.rows() && t.col("t")[rows] < seconds) ++rows;
+  for (auto& c : t.cols) c.resize(rows);
+  t.line_of_row.resize(rows);
+  return t;
+}
+
+// One rotor's thrust gain against its ground-effect law, in a hover at one height over the floor
+// (the first 4 s of ground-steps: the lower rotor at 1.6 radii): both a constant factor there.
+// The design picks a change of height; both ways round (the law: the lower rotor's ground
+// effect 6 % weaker than Cheeseman-Bennett's near the floor, a table law).
+TEST(FlightExperiment, ARotorsGainAgainstItsGroundEffectIsSettledByTheDesignedFlight) {
+  int ok = 0, n = 0;
+  for (int seed = 1; seed <= Seeds(); ++seed) {
+    const Effect weak = [](sim::PlantParams* p) { p->aero.rotor_gain[1] = 0.95; };
+    ok += SettlesThePair(First(FlyScenario("ground-steps", weak, seed), 4.0), weak, "rotor_gain:lower", "ground_effect:lower", -0.05,
+                         seed);
+    ++n;
+  }
+  std::printf("[rates] lower rotor -5%% in a hover at 1.6 R vs its ground effect: settled by the designed flight %d/%d\n", ok, n);
 }
 
 // Mass against a thrust gain of both rotors: proportional in every translation (the force needed
@@ -240,9 +272,10 @@ TEST(FlightExperiment, OneMotorsLagAgainstBothMotorsIsSettledByTheDesignedFlight
 TEST(FlightExperiment, MassAgainstAThrustGainOfBothRotorsIsSettledThroughTheYawTorque) {
   int ok = 0, n = 0;
   for (int seed = 1; seed <= Seeds(); ++seed) {
-    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->body.mass += 0.1; }, "mass_kg", "rotor_gain:both", 0.1, seed);
-    ok += SettlesThePair("vertical-steps", [](sim::PlantParams* p) { p->aero.rotor_gain = {0.95, 0.95}; }, "rotor_gain:both",
-                         "mass_kg", -0.05, seed);
+    const Effect mass = [](sim::PlantParams* p) { p->body.mass += 0.1; };
+    const Effect gain = [](sim::PlantParams* p) { p->aero.rotor_gain = {0.95, 0.95}; };
+    ok += SettlesThePair(FlyScenario("vertical-steps", mass, seed), mass, "mass_kg", "rotor_gain:both", 0.1, seed);
+    ok += SettlesThePair(FlyScenario("vertical-steps", gain, seed), gain, "rotor_gain:both", "mass_kg", -0.05, seed);
     n += 2;
   }
   std::printf("[rates] mass +100 g / thrust -5%% of both rotors: settled by the designed flight %d/%d\n", ok, n);

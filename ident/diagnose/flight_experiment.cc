@@ -31,12 +31,6 @@ double Steps(double t, double t0, double t1, double period, double trans, const 
   return level(i - 1) + (level(i) - level(i - 1)) * s;
 }
 
-// 0 -> 1 over the first second after t0, 1 -> 0 over the last before t1.
-double Envelope(double t, double t0, double t1) {
-  if (t <= t0 || t >= t1) return 0.0;
-  return sim::SmoothStep(std::min((t - t0) / 1.0, 1.0)) * sim::SmoothStep(std::min((t1 - t) / 1.0, 1.0));
-}
-
 struct Candidate {
   std::string name, summary;
   std::function<void(double t, Vec3* p, double* yaw)> at;
@@ -109,17 +103,20 @@ std::vector<Candidate> Library(const CsvTable& log, const sim::PlantParams& plan
   const double radius = plant.ground_effect.rotor_radius_m;
   if (hc >= 0 && std::isfinite(h0) && radius > 0) {
     const double base = p0.z() - h0;  // z of the lowest rotor's surface, in the vehicle's z
+    // From the start down to 6 radii, then 4, 2.5 and 1.5, and back: 1.5 s moves, 2.5 s holds.
     lib.push_back({"height-steps",
-                   "height steps over the surface: the lowest rotor at 6, 4, 2.5 and 1.5 rotor radii over it, 3 s each",
+                   "height steps over the surface: the lowest rotor at 6, 4, 2.5 and 1.5 rotor radii over it (2.5 s each, "
+                   "1.5 s moves), and back",
                    [=](double t, Vec3* p, double* y) {
-                     const double hr[4] = {6, 4, 2.5, 1.5};
-                     const double e = Envelope(t, t0, t1);
-                     const double hold = (t1 - t0) / 4;
-                     const int i = std::clamp(static_cast<int>((t - t0) / hold), 0, 3);
-                     const int prev = std::max(0, i - 1);
-                     const double s = sim::SmoothStep(std::clamp((t - t0 - i * hold) / 1.0, 0.0, 1.0));
-                     const double target = base + radius * (hr[prev] + (hr[i] - hr[prev]) * (i == 0 ? 1.0 : s));
-                     *p = p0 + Vec3(0, 0, e * (target - p0.z()));
+                     const double level[6] = {p0.z(), base + 6 * radius, base + 4 * radius, base + 2.5 * radius,
+                                              base + 1.5 * radius, p0.z()};
+                     double z = level[0];
+                     for (int i = 1; i < 6; ++i) {
+                       const double start = t0 + (i - 1) * 4.0 - (i == 5 ? 1.0 : 0.0);
+                       const double len = i == 5 ? 2.5 : 1.5;  // the way back up is longer
+                       z += (level[i] - level[i - 1]) * sim::SmoothStep(std::clamp((t - start) / len, 0.0, 1.0));
+                     }
+                     *p = Vec3(p0.x(), p0.y(), z);
                      *y = yaw0;
                    }});
   }
@@ -147,7 +144,7 @@ std::vector<Candidate> Library(const CsvTable& log, const sim::PlantParams& plan
 
 bool SeparationOnLog(const CsvTable& log_in, const sim::PlantParams& base, const sim::PlantParams& a, const sim::PlantParams& b,
                      const FlightDiagnosis& d, const FlightDiagnoseOptions& opt, double* separation_se, double difference_rms[6],
-                     int* rows_used, std::string* error) {
+                     int* rows_used, std::string* error, SeparationSeries* series) {
   const CsvTable log = AlignStateTime(log_in, opt.state_latency_s);
   FlightReplay r0, ra, rb;
   if (!ReplayFlight(log, base, &r0, error, opt.smooth_hz) || !ReplayFlight(log, a, &ra, error, opt.smooth_hz) ||
@@ -167,7 +164,7 @@ bool SeparationOnLog(const CsvTable& log_in, const sim::PlantParams& base, const
     return false;
   }
   // What remains of x once y at its best size has explained it (weights 1 / scale^2).
-  auto remains = [&](const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, double rms[6]) {
+  auto remains = [&](const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, double rms[6], double* gain = nullptr) {
     double xy = 0, yy = 0;
     for (int k : rows)
       for (int c = 0; c < 6; ++c) {
@@ -176,6 +173,7 @@ bool SeparationOnLog(const CsvTable& log_in, const sim::PlantParams& base, const
         yy += w * y(k, c) * y(k, c);
       }
     const double g = yy > 0 ? xy / yy : 0.0;
+    if (gain) *gain = g;
     double ss = 0;
     for (int c = 0; c < 6; ++c) {
       double s = 0;
@@ -185,11 +183,22 @@ bool SeparationOnLog(const CsvTable& log_in, const sim::PlantParams& base, const
     }
     return std::sqrt(ss / std::max(1.0, d.noise_dof_rows));
   };
-  double rab[6], rba[6];
-  const double sab = remains(ea, eb, rab), sba = remains(eb, ea, rba);
+  double rab[6], rba[6], gab = 0, gba = 0;
+  const double sab = remains(ea, eb, rab, &gab), sba = remains(eb, ea, rba, &gba);
   *separation_se = std::min(sab, sba);
   *rows_used = static_cast<int>(rows.size());
   for (int c = 0; c < 6; ++c) difference_rms[c] = sab <= sba ? rab[c] : rba[c];
+  if (series) {
+    series->axis = 0;
+    for (int c = 1; c < 6; ++c)
+      if (difference_rms[c] / scale[c] > difference_rms[series->axis] / scale[series->axis]) series->axis = c;
+    series->t.clear(), series->a.clear(), series->b.clear();
+    for (int k : rows) {
+      series->t.push_back(r0.t[k]);
+      series->a.push_back(ea(k, series->axis));
+      series->b.push_back(gab * eb(k, series->axis));
+    }
+  }
   return true;
 }
 
@@ -270,6 +279,26 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
     return true;
   }
   const ExperimentCandidate& c = e.candidates[best];
+  {  // the chosen manoeuvre flown once more for the report's plot (deterministic: the same flight)
+    TrajectoryReference traj;
+    sim::Scenario sc;
+    sim::FlightResult fr;
+    sim::FlightOptions fo;
+    fo.log_timing = false;
+    fo.log_state = setup.estimate_state ? sim::LogState::kEstimate : sim::LogState::kTruth;
+    fo.plant = pa;
+    SeparationSeries ser;
+    double sep = 0, dr[6];
+    int n = 0;
+    if (!traj.Set(Sample(Library(log, pa, setup.length_s)[best], setup.length_s), error) ||
+        !sim::TrajectoryScenario(traj, c.name, &sc, error) || !sim::RunFlight(sc, kind, setup.params, setup.model, fo, &fr, error) ||
+        !SeparationOnLog(fr.log, base, pa, pb, d, setup.opt, &sep, dr, &n, error, &ser))
+      return false;
+    e.axis = ser.axis;
+    e.t = std::move(ser.t);
+    e.chosen_effect = std::move(ser.a);
+    e.alternative_effect = std::move(ser.b);
+  }
   e.designed = true;
   e.name = c.name;
   e.summary = c.summary;

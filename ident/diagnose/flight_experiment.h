@@ -58,6 +58,17 @@ struct FlightExperiment {
   std::vector<ReferenceSample> trajectory;  // 100 Hz samples (float-runtime --reference)
   std::string measurement;            // no manoeuvre separates them: what does
   std::string note;                   // in words, for the output
+  // The designed manoeuvre's simulated flight, on the axis where the two differ most: what each
+  // alternative adds to the residual there (the alternative at its best size against the
+  // chosen), through the low-pass: the report's plot.
+  int axis = 0;
+  std::vector<double> t, chosen_effect, alternative_effect;
+};
+
+// What SeparationOnLog can also return: the two effects on the axis where they differ most.
+struct SeparationSeries {
+  int axis = 0;
+  std::vector<double> t, a, b;  // b: the other at its best size
 };
 
 // The experiment for finding f's first alternative; false only on error (an experiment that
@@ -68,7 +79,7 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
 // The separation of two alternatives on a log (see above): replays of `log` with base, a and b.
 bool SeparationOnLog(const CsvTable& log, const sim::PlantParams& base, const sim::PlantParams& a, const sim::PlantParams& b,
                      const FlightDiagnosis& d, const FlightDiagnoseOptions& opt, double* separation_se, double difference_rms[6],
-                     int* rows_used, std::string* error);
+                     int* rows_used, std::string* error, SeparationSeries* series = nullptr);
 
 // The trajectory file's comments and the JSON object of an experiment.
 std::vector<std::string> ExperimentComments(const FlightExperiment& e);

@@ -30,7 +30,8 @@ Series TraceLine(const std::string& title, const std::vector<double>& x, const s
 }  // namespace
 
 bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::FlownAgain* again,
-                           const std::string& log_path, const GnuplotOptions& opt, std::string* html, std::string* error) {
+                           const std::string& log_path, const GnuplotOptions& opt, std::string* html, std::string* error,
+                           const diagnose::FlightExperiment* experiment) {
   HtmlPage page("Flight diagnosis: " + log_path, std::to_string(d.before.n) + " control intervals; held-out: half the 1 s blocks (Thue-Morse order)");
   page.Section("Findings", "findings");
   if (d.findings.empty()) page.Paragraph("No finding: the flight shows nothing the plant lacks.");
@@ -50,6 +51,35 @@ bool FlightDiagnosisReport(const diagnose::FlightDiagnosis& d, const diagnose::F
     rows.clear();
     for (const auto& u : d.unexplained) rows.push_back({u.axis, Num(u.rms), Num(u.noise_rms), u.note});
     page.Table({"axis", "held-out residual RMS", "noise floor", "what it is"}, rows, {1, 2});
+  }
+  if (d.before.segment_start.size() > 1) {
+    std::string where;
+    for (size_t g = 0; g < d.before.segment_start.size(); ++g)
+      where += (g ? ", " : "") + std::string("flight ") + std::to_string(g + 1) + " from t = " + Num(d.before.t[d.before.segment_start[g]]) + " s";
+    page.Paragraph("Diagnosed jointly: " + std::to_string(d.before.segment_start.size()) + " flights (" + log_path +
+                   ") in one time line, " + where + "; one cause at one size explains all of them.");
+  }
+  if (experiment) {
+    const diagnose::FlightExperiment& e = *experiment;
+    page.Section("The experiment that separates " + e.chosen + " from " + e.alternative, "experiment");
+    page.Paragraph(e.note);
+    rows.clear();
+    for (const auto& c : e.candidates)
+      rows.push_back({c.name, c.summary, c.why_not.empty() ? Num(c.separation_se) : "", c.why_not.empty() ? "" : c.why_not});
+    rows.push_back({"(the diagnosed flight)", "", Num(e.this_flight_se), ""});
+    page.Table({"manoeuvre", "what it is", "predicted separation [SE]", "not a candidate because"}, rows, {2});
+    if (e.designed && !e.t.empty()) {
+      Plot p;
+      p.title = std::string(kAxis[e.axis]) + " on " + e.name;
+      p.xlabel = "t [s]";
+      p.ylabel = std::string(kAxis[e.axis]) + (e.axis < 3 ? " [N]" : " [N m]");
+      p.zero_line = true;
+      p.key = "top right";
+      p.series = {TraceLine(e.chosen, e.t, e.chosen_effect, kRed), TraceLine(e.alternative + " at its best size", e.t, e.alternative_effect, kBlue)};
+      page.Figure(SinglePlot(p, 1100, 380), "What each alternative adds to the " + std::string(kAxis[e.axis]) +
+                                                " residual on the designed manoeuvre, flown in the simulator: the gap between the "
+                                                "lines is what the experiment measures.");
+    }
   }
   page.Section("Held-out gain", "gain");
   rows.clear();
