@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "ident/diagnose/flight_adapter.h"
@@ -279,6 +280,37 @@ TEST(FlightExperiment, MassAgainstAThrustGainOfBothRotorsIsSettledThroughTheYawT
     n += 2;
   }
   std::printf("[rates] mass +100 g / thrust -5%% of both rotors: settled by the designed flight %d/%d\n", ok, n);
+}
+
+// Alternatives whose effects are proportional in every manoeuvre (here the same cause at two
+// sizes: one explains the other exactly wherever it is flown) get no trajectory: the output
+// names the measurement instead.
+TEST(FlightExperiment, AlternativesNoManoeuvreSeparatesGetNoTrajectory) {
+  const Effect mass = [](sim::PlantParams* p) { p->body.mass += 0.1; };
+  const CsvTable first = FlyScenario("vertical-steps", mass, 1);
+  FlightDiagnosis d;
+  std::string err;
+  ASSERT_TRUE(DiagnoseFlight(first, Load().nominal, Options(), &d, &err)) << err;
+  const FlightFinding* f = Ambiguous(d);
+  ASSERT_TRUE(f && f->base_plant) << FormatFlightDiagnosis(d);
+  FlightFinding g = *f;
+  auto a = std::make_shared<sim::PlantParams>(*f->base_plant), b = std::make_shared<sim::PlantParams>(*f->base_plant);
+  a->body.mass += 0.1;
+  b->body.mass += 0.05;
+  g.chosen_plant = a;
+  g.alternative_plants = {b};
+  ExperimentSetup es;
+  es.params = Load().params;
+  es.model = Load().model;
+  es.estimate_state = true;
+  es.opt = Options();
+  FlightExperiment ex;
+  ASSERT_TRUE(DesignFlightExperiment(first, d, g, es, &ex, &err)) << err;
+  EXPECT_FALSE(ex.designed) << ex.note;
+  EXPECT_TRUE(ex.trajectory.empty());
+  EXPECT_FALSE(ex.measurement.empty());
+  EXPECT_NE(ex.note.find("no trajectory"), std::string::npos) << ex.note;
+  for (const auto& c : ex.candidates) EXPECT_LT(c.separation_se, 1e-6) << c.name;
 }
 
 // The README's four commands, through the tools' own files: the first diagnosis writes the
