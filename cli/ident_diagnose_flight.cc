@@ -47,7 +47,11 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       "  float-sim run table-overflight --plant data/plant-suckdown.json --log flight.csv\n"
       "  float-ident diagnose-flight flight.csv --model data/model.json --plant data/plant.json \\\n"
       "      --json findings.json -o plant.extended.json --report flight-diagnosis.html\n"
-      "  float-sim run table-overflight --plant plant.extended.json");
+      "  float-sim run table-overflight --plant plant.extended.json\n"
+      "Ambiguous? Design the flight that separates the alternatives, fly it, diagnose both logs jointly:\n"
+      "  float-ident diagnose-flight a.csv --model data/model.json --plant data/plant.json --experiment exp.csv\n"
+      "  float-sim run --reference exp.csv --log-state estimate --log b.csv\n"
+      "  float-ident diagnose-flight a.csv b.csv --model data/model.json --plant data/plant.json");
   struct Args {
     std::vector<std::string> logs;
     std::string model, plant, params, json_out, plant_out, report, experiment;
@@ -121,8 +125,10 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         if (at != std::string::npos) lat = std::strtod(cm.c_str() + at + 14, nullptr);
       }
       if (latency_opt->count() == 0 && i > 0 && lat != latency) {
-        *status = Fail(c, a->logs[i] + ": its state is " + std::to_string(lat) + " s late, " + a->logs[0] + "'s " +
-                              std::to_string(latency) + " s (give --state-latency-s for all)");
+        char b[160];
+        std::snprintf(b, sizeof b, ": its state is %g s late (its comment), %s's %g s: give --state-latency-s for all", lat,
+                      a->logs[0].c_str(), latency);
+        *status = Fail(c, a->logs[i] + b);
         return;
       }
       latency = lat;
