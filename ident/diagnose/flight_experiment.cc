@@ -227,7 +227,9 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
   ControllerKind kind;
   if (!ParseControllerKind(setup.controller, &kind, error)) return false;
   int best = -1;
+  std::vector<SeparationSeries> series;
   for (const Candidate& m : Library(log, pa, setup.length_s)) {
+    series.emplace_back();
     ExperimentCandidate c;
     c.name = m.name;
     c.summary = m.summary;
@@ -247,15 +249,14 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
     } else {
       fr.log.source = "experiment " + m.name;
       int n2 = 0;
-      if (!SeparationOnLog(fr.log, base, pa, pb, d, setup.opt, &c.separation_se, c.difference_rms, &n2, error)) return false;
+      if (!SeparationOnLog(fr.log, base, pa, pb, d, setup.opt, &c.separation_se, c.difference_rms, &n2, error, &series.back()))
+        return false;
       // Diagnosed jointly with this flight, the alternatives' residuals must differ by an effect
       // worth a finding over both (AsGood): the RMS over the rows of both.
       for (int a = 0; a < 6; ++a)
         c.joint_difference_rms[a] = std::sqrt((n1 * diff[a] * diff[a] + n2 * c.difference_rms[a] * c.difference_rms[a]) / (n1 + n2));
     }
     e.candidates.push_back(c);
-    const int i = static_cast<int>(e.candidates.size()) - 1;
-    (void)i;
   }
   auto worth = [&](const ExperimentCandidate& c) {
     for (int a = 0; a < 6; ++a)
@@ -279,26 +280,10 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
     return true;
   }
   const ExperimentCandidate& c = e.candidates[best];
-  {  // the chosen manoeuvre flown once more for the report's plot (deterministic: the same flight)
-    TrajectoryReference traj;
-    sim::Scenario sc;
-    sim::FlightResult fr;
-    sim::FlightOptions fo;
-    fo.log_timing = false;
-    fo.log_state = setup.estimate_state ? sim::LogState::kEstimate : sim::LogState::kTruth;
-    fo.plant = pa;
-    SeparationSeries ser;
-    double sep = 0, dr[6];
-    int n = 0;
-    if (!traj.Set(Sample(Library(log, pa, setup.length_s)[best], setup.length_s), error) ||
-        !sim::TrajectoryScenario(traj, c.name, &sc, error) || !sim::RunFlight(sc, kind, setup.params, setup.model, fo, &fr, error) ||
-        !SeparationOnLog(fr.log, base, pa, pb, d, setup.opt, &sep, dr, &n, error, &ser))
-      return false;
-    e.axis = ser.axis;
-    e.t = std::move(ser.t);
-    e.chosen_effect = std::move(ser.a);
-    e.alternative_effect = std::move(ser.b);
-  }
+  e.axis = series[best].axis;
+  e.t = std::move(series[best].t);
+  e.chosen_effect = std::move(series[best].a);
+  e.alternative_effect = std::move(series[best].b);
   e.designed = true;
   e.name = c.name;
   e.summary = c.summary;
