@@ -124,14 +124,13 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         const size_t at = cm.find("state latency ");
         if (at != std::string::npos) lat = std::strtod(cm.c_str() + at + 14, nullptr);
       }
-      if (latency_opt->count() == 0 && i > 0 && lat != latency) {
-        char b[160];
-        std::snprintf(b, sizeof b, ": its state is %g s late (its comment), %s's %g s: give --state-latency-s for all", lat,
-                      a->logs[0].c_str(), latency);
-        *status = Fail(c, a->logs[i] + b);
+      latency = latency_opt->count() ? a->opt.state_latency_s : lat;
+      if (!(latency >= 0 && latency < 1)) {
+        *status = Fail(c, a->logs[i] + ": the state latency must be 0 to 1 s");
         return;
       }
-      latency = lat;
+      // Several logs: each moved onto its commands' time line by its own latency, then joined.
+      if (a->logs.size() > 1) lg = diagnose::AlignStateTime(lg, latency);
       // Truth-only columns are dropped before anything reads the log.
       for (int k = static_cast<int>(lg.names.size()) - 1; k >= 0; --k) {
         const std::string& n = lg.names[k];
@@ -151,11 +150,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
         lg = std::move(air);
       }
     }
-    if (latency_opt->count() == 0) a->opt.state_latency_s = latency;
-    if (!(a->opt.state_latency_s >= 0 && a->opt.state_latency_s < 1)) {
-      *status = Fail(c, "the state latency must be 0 to 1 s");
-      return;
-    }
+    a->opt.state_latency_s = logs.size() > 1 ? 0.0 : latency;  // a joined log is aligned already
     CsvTable log;
     std::vector<double> offsets = {0.0};
     if (logs.size() == 1) {

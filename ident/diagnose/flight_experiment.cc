@@ -226,6 +226,9 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
   if (!SeparationOnLog(log, base, pa, pb, d, setup.opt, &e.this_flight_se, diff, &n1, error)) return false;
   ControllerKind kind;
   if (!ParseControllerKind(setup.controller, &kind, error)) return false;
+  // The simulated candidates log the state as the diagnosed flight did: the estimator's latency.
+  FlightDiagnoseOptions sim_opt = setup.opt;
+  sim_opt.state_latency_s = setup.estimate_state ? sim::EstimatorParams{}.latency_s : 0.0;
   int best = -1;
   std::vector<SeparationSeries> series;
   for (const Candidate& m : Library(log, pa, setup.length_s)) {
@@ -249,7 +252,7 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
     } else {
       fr.log.source = "experiment " + m.name;
       int n2 = 0;
-      if (!SeparationOnLog(fr.log, base, pa, pb, d, setup.opt, &c.separation_se, c.difference_rms, &n2, error, &series.back()))
+      if (!SeparationOnLog(fr.log, base, pa, pb, d, sim_opt, &c.separation_se, c.difference_rms, &n2, error, &series.back()))
         return false;
       // Diagnosed jointly with this flight, the alternatives' residuals must differ by an effect
       // worth a finding over both (AsGood): the RMS over the rows of both.
