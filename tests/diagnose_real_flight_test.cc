@@ -26,6 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "ident/diagnose/flight_adapter.h"
@@ -261,6 +262,53 @@ TEST(DiagnoseRealFlight, CrazyflieNanoBenchFlightsShowWhatAQuadrotorMust) {
     EXPECT_LE(sp.hi - sp.lo, std::max(4 * sp.se, 0.25 * std::abs(sp.mean)))
         << key.first << " " << key.second << ": one vehicle's constant with sizes " << sp.lo << " to " << sp.hi;
   }
+}
+
+
+// The test flights diagnosed jointly (diagnose-flight A B C, each aligned by its own state
+// latency): one vehicle with one set of propellers, so one thrust gain of every rotor must
+// explain all three, within the spread of the flights diagnosed alone (3 SE either side), and
+// it must cut each flight's own held-out Fz residual.
+TEST(DiagnoseRealFlight, TheTestFlightsDiagnosedJointlyShareOneThrustGain) {
+  const std::string shared = test::SharedDir();
+  if (shared.empty()) GTEST_SKIP() << "../shared is absent: no NanoBench flights to diagnose";
+  const std::string flights_dir = shared + "/realdata/nanobench-cf21";
+  if (!fs::exists(flights_dir)) GTEST_SKIP() << "../shared/realdata lacks the NanoBench flights";
+  test::TempDir d;
+  const std::string plant = std::string(FLOAT_SOURCE_DIR) + "/data/crazyflie/plant.json";
+  std::string logs;
+  double lo = 1e300, hi = -1e300;
+  auto gain_of = [](const nlohmann::json& j, double* value, double* se) {
+    for (const auto& f : j["findings"])
+      if (f["parameter"] == "rotor_gain:all") {
+        *value = f["size"]["value"].get<double>();
+        *se = f["size"]["se"].get<double>();
+        return true;
+      }
+    return false;
+  };
+  for (const std::string& name : kTestFlights) {
+    const std::string out = d.file(name + ".csv");
+    auto r = test::RunTool("float-ident", "import-flight nanobench '" + flights_dir + "/" + name + ".csv' -o " + out);
+    ASSERT_EQ(r.status, 0) << r.out;
+    r = test::RunTool("float-ident", "diagnose-flight " + out + " --plant " + plant + " --json " + d.file(name + ".json"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    double v = 0, se = 0;
+    ASSERT_TRUE(gain_of(nlohmann::json::parse(test::ReadFile(d.file(name + ".json"))), &v, &se)) << r.out;
+    lo = std::min(lo, v - 3 * se), hi = std::max(hi, v + 3 * se);
+    logs += " " + out;
+  }
+  const auto r = test::RunTool("float-ident", "diagnose-flight" + logs + " --plant " + plant + " --json " + d.file("joint.json"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(test::ReadFile(d.file("joint.json")));
+  double v = 0, se = 0;
+  ASSERT_TRUE(gain_of(j, &v, &se)) << r.out;
+  std::printf("joint thrust gain of every rotor %+.4f +- %.4f; the flights alone span %+.4f .. %+.4f (3 SE)\n", v, se, lo, hi);
+  EXPECT_GE(v, lo) << r.out;
+  EXPECT_LE(v, hi) << r.out;
+  ASSERT_EQ(j["logs"].size(), kTestFlights.size());
+  for (const auto& l : j["logs"])
+    EXPECT_LT(l["heldout_rmse_after"]["Fz"].get<double>(), 0.5 * l["heldout_rmse_before"]["Fz"].get<double>()) << l.dump();
 }
 
 }  // namespace
