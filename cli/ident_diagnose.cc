@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "ident/diagnose/bench_adapter.h"
+#include "ident/diagnose/bench_experiment.h"
 #include "ident/io/bench_log.h"
 #include "ident/io/sha256.h"
 #include "runtime/io/atomic_file.h"
@@ -39,15 +40,35 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
       "Outputs: --json (findings, DESIGN.md contract) and -o (the extended model: a normal model file\n"
       "whose terms may use auxiliary variables; the runtime then needs their values). Both are\n"
       "written atomically, and nothing is written when the pair does not match.\n"
-      "Example:  float-ident diagnose model.json bench.csv --json findings.json -o model.extended.json");
+      "Several LOGs of one rig are diagnosed jointly: one cause must explain all of them; each log is split\n"
+      "alone, the command history (direction of approach, previous setpoint) starts again at each log's first\n"
+      "row, and every log gives rows to every held-out fold. Where the logs together reach a surface from both\n"
+      "sides, a 'joint verdict' names backlash or a change of shape (JSON: \"resolutions\").\n"
+      "--experiment plan.csv: when backlash and a stall-like term in a surface cannot be told apart (a plan that\n"
+      "reaches every +d from below), writes the sweep plan that separates them, in float-ident plan's format:\n"
+      "the log's lateral settings, every setpoint reached from below and from above in seeded random order,\n"
+      "as many settings as make the two alternatives' predictions on it at least the target apart (printed,\n"
+      "and in the JSON's \"experiment_design\" with the separation on the diagnosed log). Record it on the same\n"
+      "rig (float-ident record --plan plan.csv ...) and diagnose both logs together.\n"
+      "Example:  float-ident diagnose model.json bench.csv --json findings.json -o model.extended.json\n"
+      "          float-ident diagnose model.json bench.csv --experiment plan.csv\n"
+      "          float-ident diagnose model.json bench.csv plan-run.csv.summary.csv --json joint.json");
   struct Args {
-    std::string model, log, json_out, model_out;
+    std::string model, json_out, model_out, experiment_out;
+    std::vector<std::string> logs;
+    diagnose::BenchExperimentOptions exp;
     std::vector<std::string> roles, runtime_names;
     diagnose::BenchOptions opt;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("model", a->model, "model file (JSON) to diagnose")->required()->check(CLI::ExistingFile);
-  cmd->add_option("log", a->log, "bench log (canonical CSV) the model is checked against")->required()->check(CLI::ExistingFile);
+  cmd->add_option("log", a->logs, "bench log(s) (canonical CSV) the model is checked against; several: one rig, diagnosed jointly")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--experiment", a->experiment_out, "write the sweep plan that separates an ambiguous finding's alternatives (plan CSV)");
+  cmd->add_option("--experiment-seed", a->exp.seed, "seed of the experiment's random order")->capture_default_str();
+  cmd->add_option("--experiment-target", a->exp.target_se, "separation to design for, in standard errors (0: from alpha and a power of 0.95, at least 3)")
+      ->capture_default_str();
   cmd->add_option("--json", a->json_out, "write the findings here (JSON)");
   cmd->add_option("-o,--output", a->model_out, "write the extended model here (only components with findings change)");
   cmd->add_option("--alpha", a->opt.engine.alpha, "bound on the chance of any false finding in the log")->capture_default_str()->check(CLI::Range(1e-9, 0.5));
@@ -60,26 +81,33 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
   cmd->add_option("--runtime-name", a->runtime_names, "COL=NAME: the column is the runtime channel NAME, e.g. voltage_v=vbat");
   cmd->add_flag("!--no-composed-fx", a->opt.composed_fx, "do not diagnose the raw Fx rows against Fx_upper + Fx_lower");
   cmd->callback([a, status]() {
-    std::string err, text;
+    std::string err;
     ModelFile model;
     if (!LoadModelFile(a->model, &model, &err)) {
       *status = Fail("diagnose", err);
       return;
     }
-    if (!ReadWholeFile(a->log, &text, &err)) {
-      *status = Fail("diagnose", err);
-      return;
-    }
-    CsvTable log;
-    if (!ParseBenchLog(text, a->log, &log, &err)) {
-      *status = Fail("diagnose", err);
-      return;
-    }
-    // The log's roles (errors with file:line:column), then the command line's over them.
+    std::vector<CsvTable> logs;
+    std::string texts;  // every log's bytes, in order: the data the extension was made from
     diagnose::ChannelRoles from_log;
-    if (!diagnose::ParseRoleComments(text, a->log, &from_log, &err)) {
-      *status = Fail("diagnose", err);
-      return;
+    for (const auto& path : a->logs) {
+      std::string text;
+      if (!ReadWholeFile(path, &text, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+      CsvTable log;
+      if (!ParseBenchLog(text, path, &log, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+      // The log's roles (errors with file:line:column), then the command line's over them.
+      if (!diagnose::ParseRoleComments(text, path, &from_log, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+      texts += text;
+      logs.push_back(std::move(log));
     }
     for (const auto& r : a->roles)
       if (!diagnose::ParseRoleOption(r, &a->opt.roles, &err)) {
@@ -94,22 +122,45 @@ static void AddDiagnoseCommand(CLI::App& app, int* status) {
     diagnose::MergeRoles(a->opt.roles, &from_log);
     a->opt.roles = from_log;
     diagnose::BenchDiagnosis d;
-    if (!diagnose::DiagnoseBench(model, log, a->opt, &d, &err)) {
+    if (!diagnose::DiagnoseBench(model, logs, a->opt, &d, &err)) {
       *status = Fail("diagnose", err);
       return;
     }
     std::vector<std::string> notes;
     ModelFile extended;
-    if (!a->model_out.empty() && !diagnose::ExtendModel(model, d, Sha256Hex(text), &extended, &notes, &err)) {
+    if (!a->model_out.empty() && !diagnose::ExtendModel(model, d, Sha256Hex(texts), &extended, &notes, &err)) {
       *status = Fail("diagnose", err);
       return;
     }
     d.notes.insert(d.notes.end(), notes.begin(), notes.end());
-    std::printf("%s on %s\n%s", a->model.c_str(), a->log.c_str(), diagnose::FormatDiagnosis(d).c_str());
+    std::string names;
+    for (const auto& l : a->logs) names += (names.empty() ? "" : " + ") + l;
+    std::printf("%s on %s\n%s", a->model.c_str(), names.c_str(), diagnose::FormatDiagnosis(d).c_str());
+    diagnose::BenchExperiment exp;
+    const bool want_exp = !a->experiment_out.empty();
+    if (want_exp) {
+      a->exp.alpha = a->opt.engine.alpha;
+      if (!diagnose::DesignBenchExperiment(model, logs, d, a->exp, &exp, &err)) {
+        *status = Fail("diagnose", err);
+        return;
+      }
+      std::printf("%s", diagnose::FormatBenchExperiment(exp).c_str());
+      if (exp.designed) {
+        if (!WriteFileAtomically(a->experiment_out, diagnose::BenchExperimentCsv(exp), &err)) {
+          *status = Fail("diagnose", err);
+          return;
+        }
+        std::printf("wrote %s\n", a->experiment_out.c_str());
+      } else {
+        std::printf("no plan written (%s)\n", a->experiment_out.c_str());
+      }
+    }
     if (!a->json_out.empty()) {
       auto j = diagnose::FindingsJson(d, a->opt);
       j["model"] = a->model;
-      j["data"] = a->log;
+      if (a->logs.size() == 1) j["data"] = a->logs[0];
+      else j["data"] = a->logs;
+      if (want_exp) j["experiment_design"] = diagnose::BenchExperimentJson(exp, exp.designed ? a->experiment_out : "");
       if (!WriteFileAtomically(a->json_out, j.dump(2) + "\n", &err)) {
         *status = Fail("diagnose", err);
         return;

@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "ident/diagnose/bench_experiment.h"
 #include "ident/io/bench_log.h"
 #include "ident/split.h"
 
@@ -368,11 +369,112 @@ bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const Bench
   return true;
 }
 
+namespace {
+
+// Several logs of one rig as one set of problems: each log's problems are built alone (its own
+// split, its own checks), restricted to the columns every log has, then stacked per component
+// with the seams recorded (Problem::segment_starts: the command history starts again at each).
+bool BuildJointProblems(const ModelFile& model, const std::vector<CsvTable>& logs, const BenchOptions& opt,
+                        std::vector<Problem>* problems, std::vector<std::string>* notes, std::string* error) {
+  // Measured columns stay with the logs that measure them (a lateral plan's log has no Fz); the
+  // other columns (inputs, channels) must be in every log to be used.
+  auto measured = [](const std::string& c) { return c == "Fx" || c == "Fy" || c == "Fz" || c == "Tx" || c == "Ty" || c == "Tz"; };
+  std::vector<std::string> common;
+  for (const auto& l : logs)
+    for (const auto& c : l.names)
+      if (measured(c) && std::find(common.begin(), common.end(), c) == common.end()) common.push_back(c);
+  for (const auto& c : logs[0].names) {
+    bool all = !measured(c);
+    for (size_t i = 1; i < logs.size() && all; ++i) all = logs[i].has(c);
+    if (all) common.push_back(c);
+  }
+  std::vector<std::string> comments;  // every log's "# roles:" / "# runtime:" comments apply to all
+  for (const auto& l : logs) comments.insert(comments.end(), l.comments.begin(), l.comments.end());
+  std::vector<std::vector<Problem>> per_log(logs.size());
+  for (size_t i = 0; i < logs.size(); ++i) {
+    CsvTable t;
+    t.source = logs[i].source;
+    t.line_of_row = logs[i].line_of_row;
+    t.comments = comments;
+    for (size_t c = 0; c < logs[i].names.size(); ++c) {
+      if (std::find(common.begin(), common.end(), logs[i].names[c]) != common.end()) t.add_column(logs[i].names[c], logs[i].cols[c]);
+      else notes->push_back(logs[i].source + ": column '" + logs[i].names[c] + "' is not in every log: not used in the joint diagnosis");
+    }
+    std::vector<std::string> ln;
+    if (!BuildBenchProblems(model, t, opt, &per_log[i], &ln, error)) return false;
+    for (const auto& n : ln) notes->push_back(logs[i].source + ": " + n);
+  }
+  problems->clear();
+  std::vector<std::string> order;
+  for (const auto& pl : per_log)
+    for (const auto& p : pl)
+      if (std::find(order.begin(), order.end(), p.component) == order.end()) order.push_back(p.component);
+  for (const auto& name : order) {
+    Problem joint;
+    bool first = true;
+    std::string from;
+    for (size_t i = 0; i < logs.size(); ++i) {
+      const Problem* p = nullptr;
+      for (const auto& q : per_log[i])
+        if (q.component == name) p = &q;
+      if (!p) continue;
+      from += (from.empty() ? "" : ", ") + logs[i].source;
+      if (first) {
+        joint = *p;
+        first = false;
+        continue;
+      }
+      if (p->names != joint.names) {
+        std::string a, b;
+        for (const auto& v : joint.names) a += " " + v;
+        for (const auto& v : p->names) b += " " + v;
+        *error = logs[i].source + ": " + name + ": its columns (" + b.substr(1) + ") differ from the other logs' (" +
+                 a.substr(1) + "): a column empty in one log's rows cannot be diagnosed jointly; diagnose the logs apart";
+        return false;
+      }
+      const int n0 = static_cast<int>(joint.x.rows()), n1 = static_cast<int>(p->x.rows());
+      Eigen::MatrixXd x(n0 + n1, joint.x.cols());
+      x << joint.x, p->x;
+      Eigen::VectorXd y(n0 + n1);
+      y << joint.y, p->y;
+      joint.x = x;
+      joint.y = y;
+      joint.line.insert(joint.line.end(), p->line.begin(), p->line.end());
+      joint.segment_starts.push_back(n0);
+    }
+    notes->push_back(name + ": rows of " + from + " diagnosed jointly (one cause must explain all; the command history "
+                     "starts again at each log's first row; every log gives rows to every held-out fold)");
+    problems->push_back(std::move(joint));
+  }
+  return true;
+}
+
+}  // namespace
+
 bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptions& opt, BenchDiagnosis* out,
                    std::string* error) {
+  return DiagnoseBench(model, std::vector<CsvTable>{log}, opt, out, error);
+}
+
+bool DiagnoseBench(const ModelFile& model, const std::vector<CsvTable>& logs, const BenchOptions& opt, BenchDiagnosis* out,
+                   std::string* error) {
   *out = BenchDiagnosis{};
+  if (logs.empty()) {
+    *error = "diagnose: no log";
+    return false;
+  }
   std::vector<Problem> problems;
-  if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
+  CsvTable log;  // the one log, or what stands for all of them in messages and roles
+  if (logs.size() == 1) {
+    log = logs[0];
+    if (!BuildBenchProblems(model, log, opt, &problems, &out->notes, error)) return false;
+  } else {
+    for (const auto& l : logs) {
+      log.source += (log.source.empty() ? "" : " + ") + l.source;
+      log.comments.insert(log.comments.end(), l.comments.begin(), l.comments.end());
+    }
+    if (!BuildJointProblems(model, logs, opt, &problems, &out->notes, error)) return false;
+  }
   if (!EffectiveRoles(log, opt, &out->roles, error)) return false;
   // alpha bounds the chance of any false finding in the whole log: Bonferroni over components.
   Options eo = opt.engine;
@@ -443,6 +545,9 @@ bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptio
         }
     }
   }
+  // Several logs: where the rows now reach the surface from both sides, say which of backlash and
+  // a change of shape the logs together name (bench_experiment.h).
+  if (logs.size() > 1 && !ResolveBenchAmbiguities(model, logs, opt.engine.alpha, out, error)) return false;
   return true;
 }
 
@@ -549,6 +654,15 @@ json FindingsJson(const BenchDiagnosis& d, const BenchOptions& opt) {
   doc["findings"] = findings;
   doc["components"] = comps;
   doc["notes"] = d.notes;
+  if (!d.resolutions.empty()) {
+    json rs = json::array();
+    for (const auto& r : d.resolutions)
+      rs.push_back({{"input", r.input}, {"verdict", r.verdict}, {"text", r.text}, {"backlash_deg", r.backlash_deg},
+                    {"backlash_se", r.backlash_se}, {"history_se", r.history_se}, {"shape_se", r.shape_se},
+                    {"p_history", r.p_history}, {"p_shape", r.p_shape}, {"threshold", r.threshold}, {"rows", r.rows},
+                    {"both_sides_rows", r.both_sides_rows}});
+    doc["resolutions"] = rs;
+  }
   {
     json roles = json::object(), rt = json::object();
     for (const auto& [k, r] : d.roles.role) roles[k] = RoleName(r);
@@ -594,6 +708,7 @@ std::string FormatDiagnosis(const BenchDiagnosis& d) {
     for (const auto& n : c.notes) s += "  note: " + n + "\n";
   }
   for (const auto& n : d.notes) s += "note: " + n + "\n";
+  for (const auto& r : d.resolutions) s += "joint verdict (" + r.input + "): " + r.text + "\n";
   return s;
 }
 

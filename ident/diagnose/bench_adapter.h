@@ -45,10 +45,23 @@ struct BenchOptions {
   bool composed_fx = true;        // also diagnose the raw Fx rows against the composed model
 };
 
+// The joint diagnosis' verdict on backlash against a change of shape in one surface input
+// (bench_experiment.h): each tested given the other on the raw rows of all logs.
+struct BenchResolution {
+  std::string input;     // "theta1"
+  std::string verdict;   // "backlash", "shape", "both", "unresolved"
+  std::string text;      // in words
+  double backlash_deg = 0, backlash_se = 0;   // the backlash column's coefficient (deg)
+  double history_se = 0, shape_se = 0;        // what each adds given the other, in noise SE
+  double p_history = 1, p_shape = 1, threshold = 0;
+  int rows = 0, both_sides_rows = 0;          // raw rows; rows whose side is not their sign
+};
+
 struct BenchDiagnosis {
   std::vector<Diagnosis> components;
   std::vector<std::string> notes;
   ChannelRoles roles;  // the roles used (log comments merged with the options)
+  std::vector<BenchResolution> resolutions;  // several logs only
 };
 
 // The runtime name of a column (itself when it has none); "" when the runtime cannot read it.
@@ -59,6 +72,13 @@ bool CheckModelMatchesLog(const ModelFile& model, const CsvTable& log, std::stri
 bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const BenchOptions& opt,
                         std::vector<Problem>* problems, std::vector<std::string>* notes, std::string* error);
 bool DiagnoseBench(const ModelFile& model, const CsvTable& log, const BenchOptions& opt, BenchDiagnosis* out,
+                   std::string* error);
+// Several bench logs of one rig diagnosed jointly (DESIGN.md): one cause must explain all of
+// them. Each log's problems are built alone (its own differential split: pairs never span two
+// logs), on the columns every log has, and stacked per component; the command history
+// (dir_x, prev_x) starts again at each log's first row, never across the seam; held-out folds
+// take rows from every log. One log: exactly DiagnoseBench above.
+bool DiagnoseBench(const ModelFile& model, const std::vector<CsvTable>& logs, const BenchOptions& opt, BenchDiagnosis* out,
                    std::string* error);
 
 // The findings document (DESIGN.md, "float-ident diagnose ... --json FILE").

@@ -256,6 +256,11 @@ std::vector<Hypothesis> BuildDictionary(Problem* p, const DictionaryOptions& opt
       Eigen::VectorXd dir = Eigen::VectorXd::Zero(n), prev(n);
       prev[0] = p->x(0, v);
       for (int r = 1; r < n; ++r) {
+        if (SegmentStart(*p, r)) {  // another log: no previous setpoint, never across the seam
+          dir[r] = 0.0;
+          prev[r] = p->x(r, v);
+          continue;
+        }
         const double dv = p->x(r, v) - p->x(r - 1, v);
         dir[r] = dv > 0 ? 1.0 : (dv < 0 ? -1.0 : dir[r - 1]);
         prev[r] = p->x(r - 1, v);

@@ -47,13 +47,25 @@ struct Heldout {
 // Held-out RMSE over `folds` folds. block <= 0: each fold one contiguous range of rows (time-
 // blocked). block > 0: runs of `block` rows dealt to the folds in turn (run j to fold j mod K),
 // so a fold is not one range of a sweep's command (see Options::heldout_blocks_by_correlation).
-Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds, int block = 0) {
+// Several logs (segment starts, Problem::segment_starts): the folds are cut in every log alike,
+// runs never cross a seam (the run count goes on across it), so each log gives every fold rows.
+Heldout BlockedCv(const Eigen::MatrixXd& D, const Eigen::VectorXd& y, int folds, int block = 0,
+                  const std::vector<int>& segments = {}) {
   const int n = static_cast<int>(y.size());
   // Each block needs at least 2 rows (an 11-step thrust-stand sweep still gets 5 blocks).
   folds = std::max(2, std::min(folds, n / 2));
   std::vector<int> fold(n);
-  for (int r = 0; r < n; ++r)
-    fold[r] = block > 0 ? (r / block) % folds : static_cast<int>(static_cast<long long>(r) * folds / n);
+  std::vector<int> starts = {0};
+  for (int s : segments)
+    if (s > starts.back() && s < n) starts.push_back(s);
+  starts.push_back(n);
+  int runs_before = 0;  // runs dealt in the earlier logs
+  for (size_t g = 0; g + 1 < starts.size(); ++g) {
+    const int a = starts[g], m = starts[g + 1] - a;
+    for (int r = 0; r < m; ++r)
+      fold[a + r] = block > 0 ? (runs_before + r / block) % folds : static_cast<int>(static_cast<long long>(r) * folds / m);
+    if (block > 0) runs_before += (m + block - 1) / block;
+  }
   double sse = 0;
   for (int k = 0; k < folds; ++k) {
     const int nt = static_cast<int>(std::count(fold.begin(), fold.end(), k));
@@ -470,7 +482,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
     auto by_p = [](const Score& a, const Score& b) { return a.p != b.p ? a.p < b.p : a.drss > b.drss; };
     std::sort(sc.begin(), sc.end(), by_p);
     std::sort(med.begin(), med.end(), by_p);
-    const Heldout before = BlockedCv(Din, p.y, opt.folds, block);
+    const Heldout before = BlockedCv(Din, p.y, opt.folds, block, p.segment_starts);
     int chosen = -1;
     Heldout after;
     int checked = 0;
@@ -479,7 +491,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
       if (s.p >= thr) break;
       if (s.effect < opt.min_effect * noise || s.effect < opt.min_effect_abs) continue;
       ++checked;
-      after = BlockedCv(with(s.h), p.y, opt.folds, block);
+      after = BlockedCv(with(s.h), p.y, opt.folds, block, p.segment_starts);
       if (after.rmse <= before.rmse * (1.0 - opt.min_heldout_gain)) {
         chosen = static_cast<int>(k);
         break;
@@ -516,7 +528,7 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
         fs.form = o.form;
         fs.family = o.family;
         fs.p_value = s.p;
-        const Heldout ho = s.h == best.h ? after : BlockedCv(with(s.h), p.y, opt.folds, block);
+        const Heldout ho = s.h == best.h ? after : BlockedCv(with(s.h), p.y, opt.folds, block, p.segment_starts);
         fs.heldout_rmse = ho.rmse;
         forms.push_back(fs);
         if (s.p < thr && s.effect >= opt.min_effect * noise && ho.rmse < best_rmse) {
@@ -712,8 +724,8 @@ bool Diagnose(const Problem& problem, const Options& opt, Diagnosis* out, std::s
   }
   for (int k : readmit) add(p.pruned[k], coef[col++]);
   out->refit_model = terms;
-  out->heldout_rmse_model = BlockedCv(B, p.y, opt.folds, block).rmse;
-  out->heldout_rmse_extended = BlockedCv(D, p.y, opt.folds, block).rmse;
+  out->heldout_rmse_model = BlockedCv(B, p.y, opt.folds, block, p.segment_starts).rmse;
+  out->heldout_rmse_extended = BlockedCv(D, p.y, opt.folds, block, p.segment_starts).rmse;
   return true;
 }
 

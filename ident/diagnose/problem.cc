@@ -1,10 +1,15 @@
 #include "ident/diagnose/problem.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "runtime/model/polynomial.h"
 
 namespace flt::diagnose {
+
+bool SegmentStart(const Problem& p, int r) {
+  return r == 0 || std::binary_search(p.segment_starts.begin(), p.segment_starts.end(), r);
+}
 
 // The odd rule is the runtime's (runtime/model/polynomial.h: FactorValue, OddSign).
 double EvalFactors(const Problem& p, const std::vector<Factor>& f, int r) {

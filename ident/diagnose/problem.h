@@ -58,6 +58,10 @@ struct Problem {
   // The base gets a constant when the model has no terms. Off for responses whose constant is
   // itself a physical hypothesis (a flight residual: a centre-of-mass torque, a mass error).
   bool intercept = true;
+  // Rows where another log begins (sorted, > 0; empty: one log). Several logs of one rig are
+  // diagnosed jointly: a log's first row has no previous setpoint (the command history starts
+  // again there), and every log contributes rows to every held-out fold.
+  std::vector<int> segment_starts;
 
   int index_of_name(const std::string& name) const;  // column index or -1
 };
@@ -69,5 +73,7 @@ Eigen::VectorXd TermColumn(const Problem& p, const std::vector<Factor>& f);
 // The model's prediction over all rows.
 Eigen::VectorXd Prediction(const Problem& p);
 std::string FormatFactors(const Problem& p, const std::vector<Factor>& f);
+// Whether row r is the first row of a log (row 0, or one of segment_starts).
+bool SegmentStart(const Problem& p, int r);
 
 }  // namespace flt::diagnose

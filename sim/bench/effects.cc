@@ -281,4 +281,42 @@ CsvTable SimulateEffectBench(const BenchTruth& truth, const EffectLogOptions& op
   return tab;
 }
 
+CsvTable SimulateEffectPlan(const BenchTruth& truth, const std::vector<std::array<double, 6>>& plan,
+                            const EffectLogOptions& opt, double amplitude) {
+  CsvTable tab;
+  tab.source = std::string("effect-plan(") + HiddenEffectName(opt.effect) + ", seed " + std::to_string(opt.seed) + ")";
+  const bool stall = opt.effect == HiddenEffect::kStall, b1 = opt.effect == HiddenEffect::kBacklashTheta1,
+             b2 = opt.effect == HiddenEffect::kBacklashTheta2;
+  if (opt.effect != HiddenEffect::kNone && !stall && !b1 && !b2) return tab;
+  std::mt19937_64 rng(opt.seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> pack(14.9, 16.6), phase(0.0, 2 * M_PI);
+  for (const char* c : {"t", "eta1", "eta2", "theta1", "theta2", "delta1", "delta2", "Fx", "vbat", "temp"})
+    tab.add_column(c, {});
+  tab.comments.push_back("roles: t=condition, vbat=condition, temp=condition");
+  const double dt = 1.6, room_phase = phase(rng);
+  double level = pack(rng), dir1 = 0, dir2 = 0;
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const auto& u = plan[i];
+    if (i > 0) {
+      const double d1 = u[2] - plan[i - 1][2], d2 = u[3] - plan[i - 1][3];
+      dir1 = d1 > 0 ? 1.0 : (d1 < 0 ? -1.0 : dir1);
+      dir2 = d2 > 0 ? 1.0 : (d2 < 0 ? -1.0 : dir2);
+    }
+    const BenchForces f = truth(Effective(u, 0.0, kVRef, b1 ? amplitude : 0.0, dir1, b2 ? amplitude : 0.0, dir2));
+    double fx = f.fx_upper + f.fx_lower;
+    if (stall) fx -= amplitude * u[2] * u[2] * u[2];
+    const double t = dt * (i + 1);
+    if (i % 20 == 0) level = pack(rng);
+    const double vbat = level - 0.35 * std::max(truth(u).fz, 0.0) / 18.0 + 0.01 * n01(rng);
+    const double temp = 22.0 + 1.5 * (1 - std::exp(-t / 600.0)) + 0.6 * std::sin(2 * M_PI * t / 300.0 + room_phase) +
+                        0.05 * n01(rng);
+    fx += opt.force_noise_n * n01(rng);
+    const std::vector<double> vals = {t, u[0], u[1], u[2], u[3], u[4], u[5], fx, vbat, temp};
+    for (size_t c = 0; c < tab.names.size(); ++c) tab.cols[c].push_back(vals[c]);
+    tab.line_of_row.push_back(static_cast<int>(i) + 2);
+  }
+  return tab;
+}
+
 }  // namespace flt

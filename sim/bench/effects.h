@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "runtime/io/csv_table.h"
 #include "runtime/model/wrench_model.h"
@@ -88,5 +89,14 @@ struct EffectLogInfo {
 };
 
 CsvTable SimulateEffectBench(const BenchTruth& truth, const EffectLogOptions& opt, EffectLogInfo* info);
+
+// A sweep plan's lateral setpoints (u in plan order, e.g. a plan file's points) run on the rig
+// that SimulateEffectBench simulated: the same effect at the same amplitude (info.amplitude of
+// that log: the stall coefficient, or the backlash in degrees), one steady Fx row per setpoint
+// 1.6 s apart with opt.force_noise_n, the same channels (t from the plan's start, vbat, temp).
+// The servo's direction of approach starts unknown (0) at the plan's first row. Effects other
+// than kNone, kStall, kBacklashTheta1 and kBacklashTheta2 are not modelled here (an empty table).
+CsvTable SimulateEffectPlan(const BenchTruth& truth, const std::vector<std::array<double, 6>>& plan,
+                            const EffectLogOptions& opt, double amplitude);
 
 }  // namespace flt
