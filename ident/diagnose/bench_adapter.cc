@@ -136,7 +136,15 @@ bool CheckModelMatchesLog(const ModelFile& model, const CsvTable& log, std::stri
 bool BuildBenchProblems(const ModelFile& model, const CsvTable& log, const BenchOptions& opt,
                         std::vector<Problem>* problems, std::vector<std::string>* notes, std::string* error) {
   problems->clear();
-  if (!CheckModelMatchesLog(model, log, error)) return false;
+  if (opt.ranges_checked) {
+    for (const auto& v : model.inputs)
+      if (!log.has(v.name)) {
+        *error = log.source + ": the model's input '" + v.name + "' is not a column of the log";
+        return false;
+      }
+  } else if (!CheckModelMatchesLog(model, log, error)) {
+    return false;
+  }
   const std::vector<std::string> aux = AuxiliaryNames(log);
   const std::vector<std::string> model_vars = model.variable_names();
   ChannelRoles roles;
@@ -390,6 +398,50 @@ bool BuildJointProblems(const ModelFile& model, const std::vector<CsvTable>& log
   }
   std::vector<std::string> comments;  // every log's "# roles:" / "# runtime:" comments apply to all
   for (const auto& l : logs) comments.insert(comments.end(), l.comments.begin(), l.comments.end());
+  {
+    // The input ranges (units, the model's envelope) over all logs together.
+    CsvTable all;
+    all.source = logs[0].source;
+    for (const auto& v : model.inputs) {
+      std::vector<double> col;
+      for (const auto& l : logs)
+        if (l.has(v.name)) col.insert(col.end(), l.col(v.name).begin(), l.col(v.name).end());
+      all.add_column(v.name, col);
+    }
+    for (const auto& l : logs) {
+      for (const auto& a : model.auxiliary)
+        if (!l.has(a.name)) {
+          *error = l.source + ": the model uses auxiliary variable '" + a.name + "', which is not a column of the log";
+          return false;
+        }
+      for (const auto& v : model.inputs)
+        if (!l.has(v.name)) {
+          *error = l.source + ": the model's input '" + v.name + "' is not a column of the log";
+          return false;
+        }
+      for (size_t r = 0; r < l.rows(); ++r) all.line_of_row.push_back(l.line_of_row[r]);
+    }
+    // Component presence is checked per log below; here only the inputs' ranges.
+    for (const auto& v : model.inputs) {
+      CsvTable one;
+      one.source = "the logs together";
+      one.add_column(v.name, all.col(v.name));
+      ModelFile m1;
+      m1.inputs = {v};
+      m1.components = model.components;
+      for (const auto& [name, c] : model.components) {
+        (void)c;
+        one.add_column(name, {0.0});
+      }
+      std::string e;
+      if (!CheckModelMatchesLog(m1, one, &e) && e.find("spans") != std::string::npos) {
+        *error = e;
+        return false;
+      }
+    }
+  }
+  BenchOptions each = opt;
+  each.ranges_checked = true;
   std::vector<std::vector<Problem>> per_log(logs.size());
   for (size_t i = 0; i < logs.size(); ++i) {
     CsvTable t;
@@ -401,7 +453,7 @@ bool BuildJointProblems(const ModelFile& model, const std::vector<CsvTable>& log
       else notes->push_back(logs[i].source + ": column '" + logs[i].names[c] + "' is not in every log: not used in the joint diagnosis");
     }
     std::vector<std::string> ln;
-    if (!BuildBenchProblems(model, t, opt, &per_log[i], &ln, error)) return false;
+    if (!BuildBenchProblems(model, t, each, &per_log[i], &ln, error)) return false;
     for (const auto& n : ln) notes->push_back(logs[i].source + ": " + n);
   }
   problems->clear();

@@ -43,6 +43,9 @@ struct BenchOptions {
   ChannelRoles roles;             // override the log's "# roles:" / "# runtime:" comments
   std::vector<std::string> scalable = {"eta1", "eta2"};
   bool composed_fx = true;        // also diagnose the raw Fx rows against the composed model
+  // Joint diagnosis only (set by it): each log's input ranges are not checked alone but over all
+  // the logs together (a short designed plan may cover a part of the range on purpose).
+  bool ranges_checked = false;
 };
 
 // The joint diagnosis' verdict on backlash against a change of shape in one surface input

@@ -291,7 +291,11 @@ std::vector<BenchAmbiguity> FindBenchAmbiguities(const ModelFile& model, const s
     same += dir[r] == Sgn(rows.u[r][xi]);
   }
   a.one_sided = nonzero > 0 && same == nonzero;
-  if (!a.shape_id.empty() && (!a.history_id.empty() || a.one_sided)) out.push_back(a);
+  // (a) history on the raw rows and shape through the split; (b) shape on a one-sided log; (c) history
+  // on a one-sided log, where the direction of approach is the sign of the command: a step at zero
+  // deflection, a change of shape, explains it as well.
+  if ((!a.shape_id.empty() || !a.history_id.empty()) && ((!a.shape_id.empty() && !a.history_id.empty()) || a.one_sided))
+    out.push_back(a);
   return out;
 }
 
@@ -309,11 +313,15 @@ bool DesignBenchExperiment(const ModelFile& model, const std::vector<CsvTable>& 
   }
   const BenchAmbiguity& a = amb[0];
   out->input = a.input;
-  out->chosen = a.shape_id;
+  out->chosen = a.shape_id.empty() ? a.history_id : a.shape_id;
   out->alternative = "backlash:" + a.input;
   out->chosen_cause = "a stall-like change of shape in " + a.input + " (" + a.shape_id + ", through the split)";
   out->alternative_cause = "servo backlash in " + a.input + " (the surface rests behind the command, against its last move)";
-  if (!a.history_id.empty()) out->note = "the raw Fx rows show " + a.history_id + " and the split " + a.shape_id + "; ";
+  if (!a.history_id.empty() && !a.shape_id.empty())
+    out->note = "the raw Fx rows show " + a.history_id + " and the split " + a.shape_id + "; ";
+  else if (!a.history_id.empty())
+    out->note = "the raw Fx rows show " + a.history_id + " on a log that reaches every +d of " + a.input +
+                " from below and every -d from above (a step at zero deflection explains it as well); ";
   else out->note = "the log reaches every +d of " + a.input + " from below and every -d from above; ";
   if (!InputsOnly(model.components.at("Fx_upper")) || !InputsOnly(model.components.at("Fx_lower"))) {
     out->note += "the lateral model uses auxiliary variables, which a sweep plan does not set: not designed";
@@ -477,7 +485,7 @@ bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>
   for (int r = 0; r < n; ++r) res.both_sides_rows += rows.u[r][xi] != 0 && dir[r] != Sgn(rows.u[r][xi]);
   if (res.both_sides_rows == 0) return true;  // one-sided: nothing new to say
   const Eigen::MatrixXd F = FamilyBasis(model, rows.u);
-  const Eigen::VectorXd B = BacklashColumn(model, rows.u, rows.starts, xi);
+  Eigen::VectorXd B = BacklashColumn(model, rows.u, rows.starts, xi);
   Eigen::MatrixXd S(n, 2);
   for (int r = 0; r < n; ++r) {
     S(r, 0) = Sgn(rows.u[r][xi]);
@@ -497,6 +505,29 @@ bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>
       if (fx < 0) continue;
       for (size_t i = 0; i < log.rows(); ++i)
         if (std::isfinite(log.cols[fx][i])) y[k++] = log.cols[fx][i];
+    }
+  }
+  // The backlash column at the backlash it fits (not linearised: (F(x - b dir) - F(x)) / b, refitted
+  // a few times from the slope's estimate), so the curvature of the surface's force is not left
+  // for the shape terms.
+  {
+    const Eigen::VectorXd dr = Direction(rows.u, rows.starts, xi);
+    const ComponentInfo& cu = model.components.at("Fx_upper");
+    const int odd = cu.odd_in.empty() ? -1 : model.index_of(cu.odd_in);
+    auto fup = [&](const U& u) {
+      double v = 0;
+      for (const auto& t : cu.terms) v += t.coef * TermAt(model, t, u, odd);
+      return v;
+    };
+    for (int it = 0; it < 3; ++it) {
+      const Eigen::MatrixXd D = HCat(HCat(F, S), B);
+      const double b = SolveLeastSquares(D, y)[D.cols() - 1];
+      if (!(std::abs(b) > 1e-3)) break;
+      for (int r = 0; r < n; ++r) {
+        U v = rows.u[r];
+        v[xi] -= b * dr[r];
+        B[r] = (fup(v) - fup(rows.u[r])) / b;
+      }
     }
   }
   res.threshold = alpha / 2;
