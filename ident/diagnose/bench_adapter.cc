@@ -599,7 +599,7 @@ bool DiagnoseBench(const ModelFile& model, const std::vector<CsvTable>& logs, co
   }
   // Several logs: where the rows now reach the surface from both sides, say which of backlash and
   // a change of shape the logs together name (bench_experiment.h).
-  if (logs.size() > 1 && !ResolveBenchAmbiguities(model, logs, opt.engine.alpha, out, error)) return false;
+  if (logs.size() > 1 && !ResolveBenchAmbiguities(model, logs, opt.engine.alpha, opt.engine.min_effect, out, error)) return false;
   return true;
 }
 

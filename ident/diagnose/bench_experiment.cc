@@ -458,8 +458,8 @@ bool DesignBenchExperiment(const ModelFile& model, const std::vector<CsvTable>& 
   return true;
 }
 
-bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>& logs, double alpha, BenchDiagnosis* d,
-                             std::string* error) {
+bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>& logs, double alpha, double min_effect,
+                             BenchDiagnosis* d, std::string* error) {
   (void)error;
   if (!model.components.count("Fx_upper") || !model.components.count("Fx_lower") || model.components.count("Fx")) return true;
   if (!InputsOnly(model.components.at("Fx_upper")) || !InputsOnly(model.components.at("Fx_lower"))) return true;
@@ -532,21 +532,24 @@ bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>
   }
   res.threshold = alpha / 2;
   // Each given the other and the family: the nested F-test, and what it adds in noise SE.
-  auto test = [&](const Eigen::MatrixXd& add, const Eigen::MatrixXd& given, double* p, double* se) {
+  auto test = [&](const Eigen::MatrixXd& add, const Eigen::MatrixXd& given, double* p, double* se, double* effect) {
     const Projector P0(HCat(F, given)), P1(HCat(HCat(F, given), add));
     const double rss0 = P0.Residual(y).squaredNorm(), rss1 = std::max(P1.Residual(y).squaredNorm(), 1e-300);
     const int q = P1.rank() - P0.rank(), dof = n - P1.rank();
     if (q <= 0 || dof < 1) {
       *p = 1;
       *se = 0;
+      *effect = 0;
       return;
     }
+    *effect = std::sqrt(std::max(rss0 - rss1, 0.0) / n / (rss1 / dof));  // RMS of what it adds / noise
     const double f = ((rss0 - rss1) / q) / (rss1 / dof);
     *p = FSurvival(std::max(f, 0.0), q, dof);
     *se = std::sqrt(std::max(rss0 - rss1, 0.0) / (rss1 / dof));
   };
-  test(B, S, &res.p_history, &res.history_se);
-  test(S, B, &res.p_shape, &res.shape_se);
+  double effect_h = 0, effect_s = 0;
+  test(B, S, &res.p_history, &res.history_se, &effect_h);
+  test(S, B, &res.p_shape, &res.shape_se, &effect_s);
   {
     const Eigen::MatrixXd D = HCat(HCat(F, S), B);
     const Eigen::VectorXd c = SolveLeastSquares(D, y);
@@ -558,12 +561,14 @@ bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>
     res.backlash_deg = c[D.cols() - 1];
     res.backlash_se = bb > 0 ? std::sqrt(s2 / bb) : 0;
   }
-  const bool h = res.p_history < res.threshold, s = res.p_shape < res.threshold;
+  const bool h = res.p_history < res.threshold && effect_h >= min_effect,
+             s = res.p_shape < res.threshold && effect_s >= min_effect;
   const std::string side = std::to_string(res.both_sides_rows) + " of " + std::to_string(n) +
                            " raw rows reached from the side opposite their sign";
   const std::string nums = "backlash given the shape terms: " + Fmt(res.history_se) + " SE (p = " + Fmt(res.p_history, "%.2g") +
                            "); the shape terms given backlash: " + Fmt(res.shape_se) + " SE (p = " + Fmt(res.p_shape, "%.2g") +
-                           "), threshold " + Fmt(res.threshold, "%.2g");
+                           "), threshold " + Fmt(res.threshold, "%.2g") +
+                           "; effects " + Fmt(effect_h) + " and " + Fmt(effect_s) + " of the noise (worth a finding: " + Fmt(min_effect) + ")";
   if (h && !s) {
     res.verdict = "backlash";
     res.text = "servo backlash in " + x + " of " + Fmt(res.backlash_deg) + " +- " + Fmt(res.backlash_se) +

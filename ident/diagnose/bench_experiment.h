@@ -32,8 +32,8 @@
 // Joint verdict (ResolveBenchAmbiguities, several logs whose raw rows reach x from both sides):
 // on the raw rows of all logs, the backlash column B (dir_x per log) and the shape columns
 // (sign(x), the odd cube of x, the split's shape findings) are each tested given the other and
-// the model's family (nested F-tests, alpha/2 each): one significant and not the other names
-// it; B's coefficient is the backlash in degrees, with its standard error.
+// the model's family (nested F-tests, alpha/2 each, and an effect worth a finding): one that
+// counts and not the other names it; B's coefficient is the backlash in degrees, with its SE.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -85,8 +85,10 @@ bool DesignBenchExperiment(const ModelFile& model, const std::vector<CsvTable>& 
                            const BenchExperimentOptions& opt, BenchExperiment* out, std::string* error);
 
 // The joint verdicts (BenchDiagnosis::resolutions); called by DiagnoseBench for several logs.
-bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>& logs, double alpha, BenchDiagnosis* d,
-                             std::string* error);
+// A term counts only where it is significant and its effect (the RMS of what it adds) is at
+// least min_effect times the noise: the engine's smallest effect worth a finding.
+bool ResolveBenchAmbiguities(const ModelFile& model, const std::vector<CsvTable>& logs, double alpha, double min_effect,
+                             BenchDiagnosis* d, std::string* error);
 
 // The plan file's text, the JSON object "experiment_design" and the terminal lines.
 std::string BenchExperimentCsv(const BenchExperiment& e);
