@@ -58,7 +58,8 @@ static void AddReportCommand(CLI::App& app, int* status) {
       return;
     }
     std::vector<report::Finding> findings;
-    if (!a->findings.empty() && !report::LoadFindings(a->findings, &findings, &err)) {
+    report::FindingsExtras extras;
+    if (!a->findings.empty() && !report::LoadFindings(a->findings, &findings, &err, &extras)) {
       *status = Fail("report", err);
       return;
     }
@@ -69,7 +70,8 @@ static void AddReportCommand(CLI::App& app, int* status) {
     a->opt.data_sha256 = Sha256Hex(log_text);
     std::string html;
     report::ModelReportSummary sum;
-    if (!report::BuildModelReport(model, log, a->findings.empty() ? nullptr : &findings, a->opt, &html, &sum, &err) ||
+    if (!report::BuildModelReport(model, log, a->findings.empty() ? nullptr : &findings, a->opt, &html, &sum, &err,
+                                  a->findings.empty() ? nullptr : &extras) ||
         !WriteFileAtomically(a->out, html, &err)) {
       *status = Fail("report", err);
       return;

@@ -18,6 +18,7 @@
 #include "ident/bench/plan.h"
 #include "ident/diagnose/bench_experiment.h"
 #include "tests/diagnose_cases.h"
+#include "tests/test_util.h"
 
 namespace flt::test {
 namespace {
@@ -190,6 +191,34 @@ TEST(BenchExperiment, DirectionOfApproachStartsAgainAtEachLog) {
   EXPECT_EQ(p.x(0, c), 0.0);
   EXPECT_EQ(p.x(n, c), 0.0);  // not the direction from the first log's last row
   for (int r = 0; r < n; ++r) EXPECT_EQ(p.x(r, c), p.x(n + r, c)) << r;
+}
+
+
+// The files a user gets on the shipped example: diagnose --experiment writes the plan (in plan's
+// format, read back by the parser record uses) and the JSON's "experiment_design" with the
+// alternatives' predictions on every plan row; report --findings shows them.
+TEST(BenchExperiment, TheShippedLogsPlanAndItsReport) {
+  TempDir dir;
+  const std::string src = FLOAT_SOURCE_DIR;
+  RunResult r = RunTool("float-ident", "diagnose " + src + "/data/model.json " + src + "/data/bench_log.csv --experiment " +
+                                          dir.file("plan.csv") + " --json " + dir.file("f.json"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  ASSERT_TRUE(FileExists(dir.file("plan.csv"))) << r.out;
+  Plan plan;
+  std::string err;
+  ASSERT_TRUE(ParsePlanCsv(ReadFile(dir.file("plan.csv")), dir.file("plan.csv"), &plan, &err)) << err;
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(dir.file("f.json")));
+  const nlohmann::json& e = j["experiment_design"];
+  ASSERT_TRUE(e["designed"].get<bool>()) << e.dump(1);
+  EXPECT_EQ(e["rows"].get<size_t>(), plan.points.size());
+  EXPECT_EQ(e["predictions"]["x"].size(), plan.points.size());
+  EXPECT_GE(e["predicted_separation_se"].get<double>(), diagnose::kMinBenchSeparationSe);
+  r = RunTool("float-ident", "report " + src + "/data/model.json " + src + "/data/bench_log.csv --findings " + dir.file("f.json") +
+                                 " -o " + dir.file("r.html"));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const std::string html = ReadFile(dir.file("r.html"));
+  EXPECT_NE(html.find("The experiment that separates the alternatives"), std::string::npos);
+  EXPECT_NE(html.find("The alternatives' predictions on the plan"), std::string::npos);
 }
 
 }  // namespace

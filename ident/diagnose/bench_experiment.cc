@@ -394,6 +394,16 @@ bool DesignBenchExperiment(const ModelFile& model, const std::vector<CsvTable>& 
       if (sep >= out->target_se) break;
     }
   }
+  if (!plan_rows.empty()) {  // the alternatives' predictions on the plan, the family projected out
+    const Alternatives p = Predict(model, d, a, plan_rows, one_log);
+    const Projector Pp(FamilyBasis(model, plan_rows));
+    const Eigen::VectorXd ps = Pp.Residual(p.shape), pb = Pp.Residual(Eigen::VectorXd(out->backlash_deg * p.backlash_unit));
+    for (size_t r = 0; r < plan_rows.size(); ++r) {
+      out->plan_x.push_back(plan_rows[r][xi]);
+      out->predicted_shape.push_back(ps[r]);
+      out->predicted_backlash.push_back(pb[r]);
+    }
+  }
   out->passes = passes;
   out->settings = used;
   out->rows = static_cast<int>(plan_rows.size());
@@ -621,6 +631,8 @@ nlohmann::json BenchExperimentJson(const BenchExperiment& e, const std::string& 
     j["passes"] = e.passes;
     j["setpoints_from_both_sides"] = e.both_sides;
     if (!file.empty()) j["file"] = file;
+    j["predictions"] = {{"input", e.input}, {"x", e.plan_x}, {"shape", e.predicted_shape}, {"backlash", e.predicted_backlash},
+                        {"unit", "N"}};
   }
   return j;
 }

@@ -78,6 +78,9 @@ struct BenchExperiment {
   Plan plan;
   PlanOptions plan_options;
   std::string note;
+  // On the plan's rows (in order): the input, and what each alternative predicts of the raw Fx
+  // (N) beyond the model's own family, each at its size on the diagnosed log: the report's plot.
+  std::vector<double> plan_x, predicted_shape, predicted_backlash;
 };
 
 // False only on error; an ambiguity that cannot be designed for is designed = false with a note.

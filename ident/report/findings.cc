@@ -45,13 +45,19 @@ double Number(const nlohmann::json& j, const char* key) {
 
 }  // namespace
 
-bool ParseFindings(const std::string& text, const std::string& source, std::vector<Finding>* out, std::string* error) {
+bool ParseFindings(const std::string& text, const std::string& source, std::vector<Finding>* out, std::string* error,
+                   FindingsExtras* extras) {
   out->clear();
   nlohmann::json j;
   if (!ParseJsonText(text, source, &j, error)) return false;
   if (!j.is_object() || !j.contains("findings") || !j["findings"].is_array()) {
     *error = source + ": expected an object with a \"findings\" array (float-ident diagnose --json)";
     return false;
+  }
+  if (extras) {
+    *extras = FindingsExtras{};
+    if (j.contains("experiment_design") && j["experiment_design"].is_object()) extras->experiment_design = j["experiment_design"];
+    if (j.contains("resolutions") && j["resolutions"].is_array()) extras->resolutions = j["resolutions"];
   }
   int k = 0;
   for (const auto& f : j["findings"]) {
@@ -96,10 +102,10 @@ bool ParseFindings(const std::string& text, const std::string& source, std::vect
   return true;
 }
 
-bool LoadFindings(const std::string& path, std::vector<Finding>* out, std::string* error) {
+bool LoadFindings(const std::string& path, std::vector<Finding>* out, std::string* error, FindingsExtras* extras) {
   std::string text;
   if (!ReadWholeFile(path, &text, error)) return false;
-  return ParseFindings(text, path, out, error);
+  return ParseFindings(text, path, out, error, extras);
 }
 
 }  // namespace flt::report

@@ -26,7 +26,14 @@ struct Finding {
   nlohmann::json raw;
 };
 
-bool ParseFindings(const std::string& text, const std::string& source, std::vector<Finding>* out, std::string* error);
-bool LoadFindings(const std::string& path, std::vector<Finding>* out, std::string* error);
+// What the file says beyond the findings: the designed experiment ("experiment_design", with
+// its "predictions" on the plan's rows) and a joint run's verdicts ("resolutions"); null where absent.
+struct FindingsExtras {
+  nlohmann::json experiment_design, resolutions;
+};
+
+bool ParseFindings(const std::string& text, const std::string& source, std::vector<Finding>* out, std::string* error,
+                   FindingsExtras* extras = nullptr);
+bool LoadFindings(const std::string& path, std::vector<Finding>* out, std::string* error, FindingsExtras* extras = nullptr);
 
 }  // namespace flt::report

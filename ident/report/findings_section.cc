@@ -186,4 +186,54 @@ void AddFindingsSection(const ModelFile& model, const SampleSet& set, const std:
   }
 }
 
+void AddExperimentSection(const FindingsExtras& x, HtmlPage* page) {
+  auto text = [](const nlohmann::json& j, const char* k) {
+    if (!j.contains(k)) return std::string();
+    if (j[k].is_number_float()) return Num(j[k].get<double>());
+    return j[k].is_string() ? j[k].get<std::string>() : j[k].dump();
+  };
+  if (x.experiment_design.is_object()) {
+    const nlohmann::json& e = x.experiment_design;
+    page->Section("The experiment that separates the alternatives", "experiment");
+    page->Paragraph(text(e, "note"));
+    std::vector<std::vector<std::string>> rows;
+    for (const char* k : {"chosen", "alternative", "designed", "predicted_separation_se", "this_log_separation_se", "target_se",
+                          "backlash_deg", "rows", "setpoints_from_both_sides", "file"})
+      if (e.contains(k)) rows.push_back({k, text(e, k)});
+    page->Table({"field", "value"}, rows);
+    const nlohmann::json& p = e.contains("predictions") ? e["predictions"] : nlohmann::json();
+    if (p.is_object() && p.contains("x") && p["x"].is_array() && p.contains("shape") && p.contains("backlash") &&
+        p["x"].size() == p["shape"].size() && p["x"].size() == p["backlash"].size() && !p["x"].empty()) {
+      std::vector<double> row, shape, backlash, input;
+      for (size_t r = 0; r < p["x"].size(); ++r) {
+        row.push_back(static_cast<double>(r + 1));
+        input.push_back(p["x"][r].get<double>());
+        shape.push_back(p["shape"][r].get<double>());
+        backlash.push_back(p["backlash"][r].get<double>());
+      }
+      Plot pl;
+      pl.title = "The alternatives' predictions on the plan";
+      pl.xlabel = WithUnit(text(p, "input"), "deg");
+      pl.ylabel = "Fx beyond the model's family [N]";
+      pl.zero_line = true;
+      pl.key = "top right";
+      Series a = Scatter(text(e, "chosen"), input, shape, kAfter), b = Scatter("backlash in " + text(p, "input"), input, backlash, kBefore);
+      a.width = b.width = 0.8;
+      pl.series = {a, b};
+      page->Figure(SinglePlot(pl, 1100, 380),
+                   "What each alternative predicts of the raw lateral force on every row of the designed plan (" +
+                       std::to_string(row.size()) + " rows), against " + text(p, "input") +
+                       ", at its size on the diagnosed log, beyond what the model's own terms can absorb: backlash "
+                       "splits each setpoint by the side it was reached from, a change of shape does not.");
+    }
+  }
+  if (x.resolutions.is_array() && !x.resolutions.empty()) {
+    page->Section("Joint verdict", "verdict");
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& r : x.resolutions)
+      if (r.is_object()) rows.push_back({text(r, "input"), text(r, "verdict"), text(r, "text")});
+    page->Table({"input", "verdict", "why"}, rows);
+  }
+}
+
 }  // namespace flt::report

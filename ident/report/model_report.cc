@@ -447,7 +447,7 @@ bool RefitResiduals(const ComponentSamples& s, const std::vector<std::string>& m
 
 bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::vector<Finding>* findings,
                       const ModelReportOptions& opt, std::string* html, ModelReportSummary* summary,
-                      std::string* error) {
+                      std::string* error, const FindingsExtras* extras) {
   ModelReportSummary local;
   ModelReportSummary& sum = summary ? *summary : local;
   sum = ModelReportSummary{};
@@ -501,6 +501,7 @@ bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::ve
   AddEnvelope(model, opt, &sum.envelope, &page, &sum.notes);
 
   if (findings) AddFindingsSection(model, set, *findings, &page);
+  if (extras) AddExperimentSection(*extras, &page);
 
   page.Section("Provenance", "provenance");
   std::vector<std::vector<std::string>> prov;

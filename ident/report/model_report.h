@@ -41,9 +41,10 @@ struct ModelReportSummary {
   std::vector<std::string> notes;
 };
 
+// extras (the findings file's designed experiment and joint verdicts): shown after the findings.
 bool BuildModelReport(const ModelFile& model, const CsvTable& log, const std::vector<Finding>* findings,
                       const ModelReportOptions& opt, std::string* html, ModelReportSummary* summary,
-                      std::string* error);
+                      std::string* error, const FindingsExtras* extras = nullptr);
 
 // Residuals of `s` after refitting its model terms plus `extra_terms` (monomials over the
 // sample's variables) by least squares on the samples. False when a term cannot be evaluated.

@@ -21,5 +21,8 @@ namespace flt::report {
 // Section 7 of the model report (findings_section.cc).
 void AddFindingsSection(const ModelFile& model, const SampleSet& set, const std::vector<Finding>& findings,
                         HtmlPage* page);
+// The designed experiment (its alternatives' predictions on the plan) and a joint run's
+// verdicts, from the findings file; nothing where the file has neither.
+void AddExperimentSection(const FindingsExtras& extras, HtmlPage* page);
 
 }  // namespace flt::report
