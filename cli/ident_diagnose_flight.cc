@@ -131,14 +131,7 @@ static void AddDiagnoseFlightCommand(CLI::App& app, int* status) {
       }
       // Several logs: each moved onto its commands' time line by its own latency, then joined.
       if (a->logs.size() > 1) lg = diagnose::AlignStateTime(lg, latency);
-      // Truth-only columns are dropped before anything reads the log.
-      for (int k = static_cast<int>(lg.names.size()) - 1; k >= 0; --k) {
-        const std::string& n = lg.names[k];
-        if (n.rfind("wt_", 0) == 0 || n.rfind("act_", 0) == 0 || n == "payload_kg") {
-          lg.names.erase(lg.names.begin() + k);
-          lg.cols.erase(lg.cols.begin() + k);
-        }
-      }
+      diagnose::DropTruthOnlyColumns(&lg);  // before anything reads the log
       if (airframe) {  // the ground is no plant key: the rows in the air only
         std::string note;
         CsvTable air;

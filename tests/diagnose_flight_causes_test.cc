@@ -46,11 +46,7 @@ FlightDiagnosis EightShape(const std::function<void(sim::PlantParams*)>& change)
   sim::FlightResult r;
   EXPECT_TRUE(sim::RunFlight(sc, kind, in.params, in.model, fo, &r, &err)) << err;
   CsvTable log = r.log;
-  for (int i = static_cast<int>(log.names.size()) - 1; i >= 0; --i)
-    if (log.names[i].rfind("wt_", 0) == 0 || log.names[i].rfind("act_", 0) == 0 || log.names[i] == "payload_kg") {
-      log.names.erase(log.names.begin() + i);
-      log.cols.erase(log.cols.begin() + i);
-    }
+  DropTruthOnlyColumns(&log);
   FlightDiagnoseOptions o;
   o.state_latency_s = sim::EstimatorParams{}.latency_s;
   FlightDiagnosis d;

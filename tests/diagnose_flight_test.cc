@@ -55,26 +55,8 @@ std::vector<Kind> Kinds() {
   };
 }
 
-struct Inputs {
-  ModelFile model;
-  VehicleParams params;
-  sim::PlantParams nominal;
-};
-
-const Inputs& Load() {
-  static Inputs in = [] {
-    Inputs x;
-    std::string err;
-    EXPECT_TRUE(test::LoadSimTestInputs(&x.model, &x.params, &err)) << err;
-    sim::PlantFile f;
-    EXPECT_TRUE(sim::LoadPlantFile(std::string(FLOAT_SOURCE_DIR) + "/data/plant.json", &f, &err)) << err;
-    x.nominal = f.params;
-    x.nominal.aero.z_upper_m = x.model.z_upper_m;
-    x.nominal.aero.z_lower_m = x.model.z_lower_m;
-    return x;
-  }();
-  return in;
-}
+using Inputs = test::SimFlightInputs;
+const Inputs& Load() { return test::LoadSimFlightInputs(); }
 
 // The logged state: what a vehicle logs (the estimator's output: latency and noise), or with
 // FLOAT_DIAGNOSE_FLIGHT_STATE=truth the simulator's exact state (for comparison).
@@ -97,11 +79,7 @@ CsvTable Fly(const std::string& scenario, const std::function<void(sim::PlantPar
 }
 
 CsvTable WithoutTruthColumns(CsvTable t) {
-  for (int i = static_cast<int>(t.names.size()) - 1; i >= 0; --i)
-    if (t.names[i].rfind("wt_", 0) == 0 || t.names[i].rfind("act_", 0) == 0 || t.names[i] == "payload_kg") {
-      t.names.erase(t.names.begin() + i);
-      t.cols.erase(t.cols.begin() + i);
-    }
+  DropTruthOnlyColumns(&t);
   return t;
 }
 

@@ -26,26 +26,8 @@
 namespace flt::diagnose {
 namespace {
 
-struct Inputs {
-  ModelFile model;
-  VehicleParams params;
-  sim::PlantParams nominal;
-};
-
-const Inputs& Load() {
-  static Inputs in = [] {
-    Inputs x;
-    std::string err;
-    EXPECT_TRUE(test::LoadSimTestInputs(&x.model, &x.params, &err)) << err;
-    sim::PlantFile f;
-    EXPECT_TRUE(sim::LoadPlantFile(std::string(FLOAT_SOURCE_DIR) + "/data/plant.json", &f, &err)) << err;
-    x.nominal = f.params;
-    x.nominal.aero.z_upper_m = x.model.z_upper_m;
-    x.nominal.aero.z_lower_m = x.model.z_lower_m;
-    return x;
-  }();
-  return in;
-}
+using Inputs = test::SimFlightInputs;
+const Inputs& Load() { return test::LoadSimFlightInputs(); }
 
 using Effect = std::function<void(sim::PlantParams*)>;
 
@@ -64,11 +46,7 @@ CsvTable Fly(const sim::Scenario& sc, const Effect& effect, uint64_t seed) {
   EXPECT_TRUE(ParseControllerKind("proposed", &kind, &err)) << err;
   EXPECT_TRUE(sim::RunFlight(sc, kind, in.params, in.model, fo, &r, &err)) << err;
   CsvTable t = r.log;
-  for (int i = static_cast<int>(t.names.size()) - 1; i >= 0; --i)
-    if (t.names[i].rfind("wt_", 0) == 0 || t.names[i].rfind("act_", 0) == 0 || t.names[i] == "payload_kg") {
-      t.names.erase(t.names.begin() + i);
-      t.cols.erase(t.cols.begin() + i);
-    }
+  DropTruthOnlyColumns(&t);
   t.source = sc.name;
   return t;
 }
@@ -84,6 +62,16 @@ FlightDiagnoseOptions Options() {
   FlightDiagnoseOptions o;
   o.state_latency_s = sim::EstimatorParams{}.latency_s;
   return o;
+}
+
+// The simulator flies as the tests' flights were logged: the estimator's state.
+ExperimentSetup SimSetup() {
+  ExperimentSetup es;
+  es.params = Load().params;
+  es.model = Load().model;
+  es.estimate_state = true;
+  es.opt = Options();
+  return es;
 }
 
 int Seeds() {
@@ -187,11 +175,7 @@ bool SettlesThePair(const CsvTable& first, const Effect& effect, const std::stri
   bool alt = false;
   for (const auto& a : f->engine.alternatives) alt |= Is(a.id, Is(f->param, truth) ? other : truth);
   EXPECT_TRUE(pair && alt) << "seed " << seed << ": " << FormatFlightDiagnosis(d);
-  ExperimentSetup es;
-  es.params = Load().params;
-  es.model = Load().model;
-  es.estimate_state = true;
-  es.opt = Options();
+  const ExperimentSetup es = SimSetup();
   FlightExperiment ex;
   EXPECT_TRUE(DesignFlightExperiment(first, d, *f, es, &ex, &err)) << err;
   if (!ex.designed) {
@@ -299,11 +283,7 @@ TEST(FlightExperiment, AlternativesNoManoeuvreSeparatesGetNoTrajectory) {
   b->body.mass += 0.05;
   g.chosen_plant = a;
   g.alternative_plants = {b};
-  ExperimentSetup es;
-  es.params = Load().params;
-  es.model = Load().model;
-  es.estimate_state = true;
-  es.opt = Options();
+  const ExperimentSetup es = SimSetup();
   FlightExperiment ex;
   ASSERT_TRUE(DesignFlightExperiment(first, d, g, es, &ex, &err)) << err;
   EXPECT_FALSE(ex.designed) << ex.note;

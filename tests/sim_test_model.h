@@ -11,6 +11,7 @@
 #include "runtime/control/vehicle_params.h"
 #include "runtime/model/model_file.h"
 #include "sim/flight/flight_sim.h"
+#include "sim/plant/plant_file.h"
 
 namespace flt::test {
 
@@ -25,6 +26,28 @@ inline bool LoadSimTestInputs(ModelFile* model, VehicleParams* params, std::stri
   if (!Identify(log, "", IdentifyOptions{}, &r, error)) return false;
   *model = r.model;
   return true;
+}
+
+// The model, the vehicle and the nominal plant (data/plant.json with the model's rotor heights,
+// as float-sim flies it) that the flight-diagnosis tests fly and diagnose with; loaded once.
+struct SimFlightInputs {
+  ModelFile model;
+  VehicleParams params;
+  sim::PlantParams nominal;
+};
+inline const SimFlightInputs& LoadSimFlightInputs() {
+  static SimFlightInputs in = [] {
+    SimFlightInputs x;
+    std::string err;
+    EXPECT_TRUE(LoadSimTestInputs(&x.model, &x.params, &err)) << err;
+    sim::PlantFile f;
+    EXPECT_TRUE(sim::LoadPlantFile(std::string(FLOAT_SOURCE_DIR) + "/data/plant.json", &f, &err)) << err;
+    x.nominal = f.params;
+    x.nominal.aero.z_upper_m = x.model.z_upper_m;
+    x.nominal.aero.z_lower_m = x.model.z_lower_m;
+    return x;
+  }();
+  return in;
 }
 
 // Flies the short variant of a scenario (as the tests do) with one controller; any set-up

@@ -154,14 +154,6 @@ bool FindingColumns(const Diagnosis& c, const Finding& f, const std::vector<U>& 
   return ok;
 }
 
-Eigen::MatrixXd HCat(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  if (a.cols() == 0) return b;
-  if (b.cols() == 0) return a;
-  Eigen::MatrixXd m(a.rows(), a.cols() + b.cols());
-  m << a, b;
-  return m;
-}
-
 // What is left of a once the family and b (at its best size) are fitted, in noise SE.
 double Remains(const Eigen::MatrixXd& F, const Eigen::VectorXd& a, const Eigen::VectorXd& b, double sigma) {
   const Projector P(HCat(F, b));

@@ -31,14 +31,6 @@ Eigen::MatrixXd HypColumns(const Problem& p, const Hypothesis& h) {
   return c;
 }
 
-Eigen::MatrixXd HCat(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  if (a.cols() == 0) return b;
-  if (b.cols() == 0) return a;
-  Eigen::MatrixXd m(a.rows(), a.cols() + b.cols());
-  m << a, b;
-  return m;
-}
-
 struct Heldout {
   double rmse = 0, r2 = 0;
 };

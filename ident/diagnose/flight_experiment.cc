@@ -91,17 +91,17 @@ std::vector<Candidate> Library(const CsvTable& log, const sim::PlantParams& plan
                      *y = yaw0;
                    }});
   // Height steps over the surface: the lowest rotor from 1.5 to 6 rotor radii over it.
-  int hc = -1;
+  bool surface = false;  // the log has a rotor height over a surface
   double h0 = 1e300;
   for (const std::string& n : {std::string("h_lower"), std::string("h_upper")})
-    if (log.has(n) && log.col(n)[0] < h0) h0 = log.col(n)[0], hc = log.find(n);
+    if (log.has(n) && log.col(n)[0] < h0) h0 = log.col(n)[0], surface = true;
   if (plant.airframe)
     for (size_t i = 0; i < plant.airframe->rotors.size(); ++i) {
       const std::string n = "h_" + plant.airframe->rotors[i].name;
-      if (log.has(n) && log.col(n)[0] < h0) h0 = log.col(n)[0], hc = log.find(n);
+      if (log.has(n) && log.col(n)[0] < h0) h0 = log.col(n)[0], surface = true;
     }
   const double radius = plant.ground_effect.rotor_radius_m;
-  if (hc >= 0 && std::isfinite(h0) && radius > 0) {
+  if (surface && std::isfinite(h0) && radius > 0) {
     const double base = p0.z() - h0;  // z of the lowest rotor's surface, in the vehicle's z
     // From the start down to 6 radii, then 4, 2.5 and 1.5, and back: 1.5 s moves, 2.5 s holds.
     lib.push_back({"height-steps",
@@ -231,8 +231,10 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
   sim_opt.state_latency_s = setup.estimate_state ? sim::EstimatorParams{}.latency_s : 0.0;
   int best = -1;
   std::vector<SeparationSeries> series;
+  std::vector<std::vector<ReferenceSample>> flown;
   for (const Candidate& m : Library(log, pa, setup.length_s)) {
     series.emplace_back();
+    flown.push_back(Sample(m, setup.length_s));
     ExperimentCandidate c;
     c.name = m.name;
     c.summary = m.summary;
@@ -244,7 +246,7 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
     fo.log_timing = false;
     fo.log_state = setup.estimate_state ? sim::LogState::kEstimate : sim::LogState::kTruth;
     fo.plant = pa;
-    if (!traj.Set(Sample(m, setup.length_s), &err) || !sim::TrajectoryScenario(traj, m.name, &sc, &err) ||
+    if (!traj.Set(flown.back(), &err) || !sim::TrajectoryScenario(traj, m.name, &sc, &err) ||
         !sim::RunFlight(sc, kind, setup.params, setup.model, fo, &fr, &err)) {
       c.why_not = err;
     } else if (!fr.success) {
@@ -292,7 +294,7 @@ bool DesignFlightExperiment(const CsvTable& log, const FlightDiagnosis& d, const
   e.summary = c.summary;
   e.length_s = setup.length_s;
   e.separation_se = c.separation_se;
-  e.trajectory = Sample(Library(log, pa, setup.length_s)[best], setup.length_s);
+  e.trajectory = std::move(flown[best]);
   e.note = c.name + " (" + c.summary + ", " + Fmt(setup.length_s) + " s): the alternatives' predictions " + Fmt(c.separation_se) +
            " standard errors apart (this flight: " + Fmt(e.this_flight_se) + "); fly it and diagnose both logs jointly";
   return true;

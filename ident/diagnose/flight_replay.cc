@@ -136,6 +136,16 @@ Vec3 DragForceBody(const sim::PlantParams& p, const Vec3& vb) {
 
 }  // namespace
 
+void DropTruthOnlyColumns(CsvTable* log) {
+  for (int i = static_cast<int>(log->names.size()) - 1; i >= 0; --i) {
+    const std::string& n = log->names[i];
+    if (n.rfind("wt_", 0) == 0 || n.rfind("act_", 0) == 0 || n == "payload_kg") {
+      log->names.erase(log->names.begin() + i);
+      log->cols.erase(log->cols.begin() + i);
+    }
+  }
+}
+
 bool CheckFlightLog(const CsvTable& log, const sim::PlantParams& plant, std::string* error) {
   Cols c;
   return Bind(log, plant, &c, error);

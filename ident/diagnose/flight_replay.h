@@ -96,6 +96,9 @@ double KernelSigmaRows(const std::vector<double>& t, double hz);
 // (of each segment: a joined log's flights are aligned one by one).
 CsvTable AlignStateTime(const CsvTable& log, double latency_s);
 
+// The simulator's truth-only columns (wt_*, act_*, payload_kg) removed: what a vehicle logs.
+void DropTruthOnlyColumns(CsvTable* log);
+
 // The columns a replay through `plant` needs (the FLOAT's without it); the error names what is missing.
 bool CheckFlightLog(const CsvTable& log, const sim::PlantParams& plant, std::string* error);
 bool CheckFlightLog(const CsvTable& log, std::string* error);

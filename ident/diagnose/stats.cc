@@ -124,4 +124,12 @@ Eigen::MatrixXd NeweyWestCovariance(const Eigen::MatrixXd& X, const Eigen::Vecto
   return B * S * B * (static_cast<double>(n) / std::max(n - p, 1));
 }
 
+Eigen::MatrixXd HCat(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  if (a.cols() == 0) return b;
+  if (b.cols() == 0) return a;
+  Eigen::MatrixXd m(a.rows(), a.cols() + b.cols());
+  m << a, b;
+  return m;
+}
+
 }  // namespace flt::diagnose

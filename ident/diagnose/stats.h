@@ -27,6 +27,9 @@ class Projector {
   int rank_ = 0;
 };
 
+// The columns of a, then those of b (either may have none).
+Eigen::MatrixXd HCat(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b);
+
 // Least-squares coefficients of y on C (minimum-norm for rank-deficient C), for prediction.
 Eigen::VectorXd SolveLeastSquares(const Eigen::MatrixXd& C, const Eigen::VectorXd& y);
 
