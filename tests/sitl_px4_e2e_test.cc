@@ -100,7 +100,7 @@ Shell WithPx4(const test::TempDir& dir, int domain, const std::string& body) {
   const std::string script = dir.file("inside.sh");
   test::WriteFile(script, "set -u\ncd " + dir.path() + "\n" + body);
   return Sh("bash " + kScript + " run --domain " + std::to_string(domain) + " --log " + dir.file("px4") +
-            " --timeout 90 -- bash " + script);
+            " --timeout 90" + test::kSihEkfParams + " -- bash " + script);
 }
 
 // What each runtime printed and its summary, for a failure message.
